@@ -1,0 +1,255 @@
+"""The DEM engine: one step = wall contacts, sphere contacts, sums, servo, Newton (YADE_SPEC §0).
+
+Per step, in this order (YADE's engine list, ``ForceResetter`` to ``NewtonIntegrator``)::
+
+    force, torque = wall part       # contact.sphere_wall_forces (sets them)
+    pair forces and torques         # contact.sphere_sphere_forces (each pair its own slot)
+    force, torque += pair part      # motion.accumulate, fixed order
+    wall velocities from the servo  # walls.servo (only in scenes with a servo)
+    leapfrog of grains and walls    # motion.newton
+    stop early if a grain moved by more than half the skin (neighbour rebuild) or is not finite
+
+The kernel that runs many such steps is made by :func:`make_stepper` for one
+:class:`Features` tuple: what a scene does not use (moments, bonds, gravity, damping, servo)
+is a constant ``False`` in the compiled code, so it costs nothing.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from . import neighbours
+from .contact import pair_stiffness, sphere_sphere_forces, sphere_wall_forces, wall_stiffness
+from .errors import InstabilityError
+from .jit import njit
+from .motion import accumulate, critical_timestep, newton
+from .neighbours import max_displacement
+from .state import BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls
+from .walls import servo
+
+REBUILD, NONFINITE = 1, 2
+
+
+class Features(NamedTuple):
+    """What a scene uses; each False is compiled out of the step kernel."""
+
+    moments: bool = True
+    bonds: bool = True
+    gravity: bool = True
+    damping: bool = True
+    servo: bool = True
+
+
+@functools.lru_cache(maxsize=None)
+def make_stepper(features: Features):
+    """Step kernel ``run(nsteps, step0, ...) -> (steps done, status)`` for these features."""
+    MOMENTS, BONDS, GRAVITY, DAMPING, SERVO = (bool(f) for f in features)
+
+    @njit
+    def run(nsteps, step0, dt, material, gravity, damping, kp, max_move, grains, pair_arrays,
+            bond_arrays, wall_arrays, wcontact_arrays, work, counts):
+        young, ks_ratio, alpha_r, alpha_t, tan_phi_new, sigma_n, sigma_s = material
+        pos, vel, angvel, ori, radius, mass, inertia, force, torque, pos_ref = grains
+        (pi, pj, active, born, normal, un, fn, fs, kn, ks, kr, ktw, tan_phi, q1_0, q2_0,
+         twist, bending, bond) = pair_arrays
+        b_area, b_mode, b_step = bond_arrays
+        w_coord, w_vel, w_force, w_young, w_ks_ratio, w_tan_phi, w_servo, w_target, w_vmax = \
+            wall_arrays
+        c_active, c_sign, c_un, c_fn, c_fs, c_kn, c_ks, c_tan_phi = wcontact_arrays
+        f_pair, t1_pair, t2_pair, f_wall = work
+        for s in range(nsteps):
+            step = step0 + s
+            sphere_wall_forces(dt, young, ks_ratio, tan_phi_new, pos, vel, angvel, radius,
+                               w_coord, w_vel, w_young, w_ks_ratio, w_tan_phi, c_active,
+                               c_sign, c_un, c_fn, c_fs, c_kn, c_ks, c_tan_phi, f_wall, force,
+                               torque)
+            made, tens, shear, erased = sphere_sphere_forces(
+                step, dt, young, ks_ratio, alpha_r, alpha_t, tan_phi_new, sigma_n, sigma_s,
+                pos, vel, angvel, ori, radius, pi, pj, active, born, normal, un, fn, fs, kn,
+                ks, kr, ktw, tan_phi, q1_0, q2_0, twist, bending, bond, b_area, b_mode,
+                b_step, f_pair, t1_pair, t2_pair, MOMENTS, BONDS)
+            counts[0] += made
+            counts[1] += tens
+            counts[2] += shear
+            counts[3] += erased
+            accumulate(pi, pj, f_pair, t1_pair, t2_pair, f_wall, force, torque, w_force)
+            if SERVO:
+                servo(w_coord, w_vel, w_force, w_servo, w_target, w_vmax, kp, dt)
+            bad = newton(dt, gravity[0], gravity[1], gravity[2], damping, pos, vel, angvel,
+                         ori, mass, inertia, force, torque, w_coord, w_vel, GRAVITY, DAMPING,
+                         MOMENTS)
+            if bad > 0:
+                return s + 1, NONFINITE
+            if max_displacement(pos, pos_ref) > max_move:
+                return s + 1, REBUILD
+        return nsteps, 0
+
+    return run
+
+
+@dataclass
+class Material:
+    """The grains' current material: young [Pa], ks_ratio (YADE poisson) [-], alpha_r,
+    alpha_t [-], tan_phi [-] (friction given to new contacts), sigma_n, sigma_s [Pa]."""
+
+    young: float
+    ks_ratio: float = 0.25
+    alpha_r: float = 0.5
+    alpha_t: float = 0.5
+    tan_phi: float = float(np.tan(np.radians(20.0)))
+    sigma_n: float = 2.75e6
+    sigma_s: float = 6.6e6
+
+    def astuple(self):
+        return (float(self.young), float(self.ks_ratio), float(self.alpha_r),
+                float(self.alpha_t), float(self.tan_phi), float(self.sigma_n),
+                float(self.sigma_s))
+
+
+class Simulation:
+    """Grains, walls, contact tables and the integrator settings, advanced by :meth:`run`.
+
+    dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] servo gain;
+    skin [m] Verlet skin; step: steps done so far. Counters ``n_created``,
+    ``n_broken_tension``, ``n_broken_shear`` accumulate over the run.
+    """
+
+    def __init__(self, grains: Grains, walls: Walls, material: Material, dt: float, *,
+                 gravity=(0.0, 0.0, 0.0), damping=0.0, kp=1e-9, skin=None,
+                 pairs: Pairs | None = None, wall_contacts: WallContacts | None = None,
+                 bonds: Bonds | None = None, step=0):
+        self.grains, self.walls, self.material = grains, walls, material
+        self.dt = float(dt)
+        self.gravity = np.asarray(gravity, dtype=np.float64)
+        self.damping, self.kp = float(damping), float(kp)
+        self.skin = float(skin if skin is not None else 0.2 * np.mean(grains.radius))
+        self.bonds = bonds if bonds is not None else Bonds.empty()
+        self.wall_contacts = wall_contacts or WallContacts.empty(grains.n)
+        self.step = int(step)
+        self.counts = np.zeros(4, np.int64)
+        self.pairs = pairs if pairs is not None else Pairs.empty()
+        self._rebuild()
+
+    # --- neighbour list -------------------------------------------------------------------
+    def _rebuild(self):
+        g = self.grains
+        self.pairs = neighbours.rebuild(self.pairs, g.pos, g.radius, self.skin)
+        self._pos_ref = g.pos.copy()
+        self._radius_ref = g.radius.copy()
+        m = self.pairs.m
+        self._work = (np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
+                      np.zeros((g.n, 6, 3)))
+
+    def _max_move(self) -> float:
+        """Displacement [m] allowed before the list must be rebuilt (half skin - growth)."""
+        return 0.5 * self.skin - float(np.max(self.grains.radius - self._radius_ref, initial=0))
+
+    @property
+    def features(self) -> Features:
+        m = self.material
+        return Features(moments=m.alpha_r > 0 or m.alpha_t > 0,
+                        bonds=bool(np.any(self.bonds.mode == INTACT)),
+                        gravity=bool(np.any(self.gravity != 0)), damping=self.damping > 0,
+                        servo=bool(np.any(self.walls.servo)))
+
+    # --- stepping ---------------------------------------------------------------------------
+    def check_timestep(self):
+        """Refuse a time step above the critical step of the stiffest contact present."""
+        p, c, g = self.pairs, self.wall_contacts, self.grains
+        crit, i, j = critical_timestep(p.i, p.j, p.active, p.kn, p.ks, g.mass, c.active, c.kn,
+                                       c.ks)
+        if self.dt >= crit:
+            where = f"grains {i} and {j}" if j >= 0 else f"grain {i} and wall {-1 - j}"
+            raise InstabilityError(
+                f"time step dt = {self.dt:.4g} s is above the critical step {crit:.4g} s of the "
+                f"stiffest contact ({where}; 2 sqrt(m*/k)); lower the time-step factor")
+        return crit
+
+    def run(self, nsteps: int):
+        """Advance ``nsteps`` steps; raises InstabilityError on a non-finite state."""
+        self.check_timestep()
+        stepper = make_stepper(self.features)
+        done = 0
+        while done < nsteps:
+            if self._max_move() <= 0.0:
+                self._rebuild()
+            g, p, b, w, c = self.grains, self.pairs, self.bonds, self.walls, self.wall_contacts
+            k, status = stepper(
+                nsteps - done, self.step, self.dt, self.material.astuple(), self.gravity,
+                self.damping, self.kp, self._max_move(),
+                (g.pos, g.vel, g.angvel, g.ori, g.radius, g.mass, g.inertia, g.force,
+                 g.torque, self._pos_ref),
+                (p.i, p.j, p.active, p.born, p.normal, p.un, p.fn, p.fs, p.kn, p.ks, p.kr,
+                 p.ktw, p.tan_phi, p.q1_0, p.q2_0, p.twist, p.bending, p.bond),
+                (b.area, b.mode, b.step),
+                (w.coord, w.vel, w.force, w.young, w.ks_ratio, w.tan_phi, w.servo, w.target,
+                 w.vmax),
+                (c.active, c.sign, c.un, c.fn, c.fs, c.kn, c.ks, c.tan_phi),
+                self._work, self.counts)
+            done += k
+            self.step += k
+            if status & NONFINITE:
+                bad = np.flatnonzero(~np.all(np.isfinite(g.pos), axis=1))
+                f = np.linalg.norm(g.force[bad[0]])
+                raise InstabilityError(
+                    f"non-finite position of grain {bad[0]} ({len(bad)} grains) at step "
+                    f"{self.step}; its last contact force was {f:.3g} N; dt = {self.dt:.4g} s "
+                    f"against a critical step of {self.check_timestep_value():.4g} s")
+            if status & REBUILD:
+                self._rebuild()
+
+    def check_timestep_value(self) -> float:
+        p, c = self.pairs, self.wall_contacts
+        return critical_timestep(p.i, p.j, p.active, p.kn, p.ks, self.grains.mass, c.active,
+                                 c.kn, c.ks)[0]
+
+    # --- edits between steps (the protocol's API) -----------------------------------------
+    def set_moduli(self, young_pairs, young_walls=None, shear_form="incremental"):
+        """Set the Young modulus [Pa] of existing sphere-sphere contacts (scalar or (M,)) and,
+        if given, of the grains' side of wall contacts, recomputing kn, ks, kr, ktw.
+
+        ``shear_form='incremental'`` (YADE) keeps the stored shear force, so a new ks acts on
+        later increments only; ``'total'`` rescales it by ks_new/ks_old (F_s = ks Delta_s).
+        """
+        p, g, m = self.pairs, self.grains, self.material
+        e = np.broadcast_to(np.asarray(young_pairs, dtype=np.float64), (p.m,))
+        r1, r2 = g.radius[p.i], g.radius[p.j]
+        kn, ks, kr, ktw = pair_stiffness(r1, r2, e, m.ks_ratio, m.alpha_r, m.alpha_t)
+        on = p.active != 0
+        if shear_form == "total":
+            p.fs[on] *= np.divide(ks[on], p.ks[on], out=np.ones(on.sum()),
+                                  where=p.ks[on] > 0)[:, None]
+        p.kn[on], p.ks[on], p.kr[on], p.ktw[on] = kn[on], ks[on], kr[on], ktw[on]
+        if young_walls is not None:
+            c, w = self.wall_contacts, self.walls
+            knw, ksw = wall_stiffness(g.radius[:, None], float(young_walls), m.ks_ratio,
+                                      w.young[None, :], w.ks_ratio[None, :])
+            on = c.active != 0
+            if shear_form == "total":
+                c.fs[on] *= np.divide(ksw[on], c.ks[on], out=np.ones(on.sum()),
+                                      where=c.ks[on] > 0)[:, None]
+            c.kn[on], c.ks[on] = knw[on], ksw[on]
+
+    def make_bonds(self, pair_index, areas):
+        """Bond the given active pairs (indices into the pair table) with surfaces [m^2].
+
+        Like the study's script: the contact keeps its current shear force and rotation
+        reference; a new :class:`Bonds` table replaces the old one.
+        """
+        p = self.pairs
+        pair_index = np.asarray(pair_index, dtype=np.int64)
+        self.bonds = Bonds.new(p.i[pair_index], p.j[pair_index], areas)
+        p.bond[:] = -1
+        p.bond[pair_index] = np.arange(len(pair_index), dtype=np.int32)
+
+    def break_bonds(self, bond_index, mode=BROKEN_CHEMICAL):
+        """Break bonds by index (chemical dissolution by default): A_b = 0, no tension."""
+        b, p = self.bonds, self.pairs
+        bond_index = np.asarray(bond_index, dtype=np.int64)
+        b.mode[bond_index] = mode
+        b.step[bond_index] = self.step
+        b.area[bond_index] = 0.0
+        p.bond[np.isin(p.bond, bond_index)] = -1

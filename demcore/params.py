@@ -1,0 +1,407 @@
+"""Case parameters, MODEL.md §2, §4-§6 and §8: one frozen record, checked at the door.
+
+Every parameter of a case lives in :class:`CaseParams`, in SI units. :func:`make_case` builds one
+from a named preset (``paper``, ``script``, ``fast``) and keyword overrides; every value is
+validated when the record is made, and a refusal is a :class:`~demcore.errors.ParameterError`
+naming the parameter, its value and the allowed range (STYLE §5.9).
+"""
+import dataclasses
+import difflib
+import math
+import numbers
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import ParameterError, StateError
+
+UM2 = 1e-12
+"""One square micrometre in square metres [m^2/um^2]: the bond-area law is written in um^2."""
+
+
+class Cementation(NamedTuple):
+    """A column of MODEL.md §5: modulus young [Pa], bonding probability p_c [-], and the mean
+    m_log and deviation s_log [-] of ln(A_b / 1 um^2) (None when untreated: no bonds)."""
+
+    young: float
+    p_c: float
+    m_log: float | None
+    s_log: float | None
+
+
+CEMENTATIONS = MappingProxyType({
+    "untreated": Cementation(80e6, 0.0, None, None),
+    "2T": Cementation(300e6, 0.13, 6.79, 0.70),
+    "2MB": Cementation(320e6, 0.88, 7.69, 0.60),
+    "11BB": Cementation(760e6, 0.98, 8.01, 0.88),
+    "13BT": Cementation(860e6, 1.00, 8.44, 0.92),
+    "13MB": Cementation(1000e6, 1.00, 8.77, 0.73),
+})
+"""Cementations of MODEL.md §5: name -> :class:`Cementation`."""
+
+MODELS = ("global", "local", "constant")
+SHEAR_FORMS = ("incremental", "total")
+PRESETS = MappingProxyType({
+    "paper": MappingProxyType({}),
+    "script": MappingProxyType({"tol_unbalanced": 0.015, "tol_pressure": 0.005,
+                                "dA_late": 0.1, "dA_switch": 0.90}),
+    # 'fast' equals 'paper' until a later issue tunes it.
+    "fast": MappingProxyType({}),
+})
+"""Presets of MODEL.md: name -> values that differ from the dataclass defaults (``paper``)."""
+
+_DT_WHY = ("above ~1 the explicit integration of the stiffest contacts with a few neighbours is "
+           "unstable; the engine also checks the critical step at run time")
+_K0_WHY = ("k0 beyond the passive Rankine limit (1 + sin phi)/(1 - sin phi) ~ 2 for phi = 20 deg "
+           "cannot be held by the packing; 3 leaves room for cement")
+_MAX_SOLID_FRACTION = 0.74     # densest packing of equal spheres
+_MIN_ACCEPTANCE = 1e-3         # share of the lognormal law inside the sampling bounds
+
+
+@dataclass(frozen=True)
+class _Range:
+    """Allowed values ``lo <(=) value <(=) hi`` of a number, and the reason for the bounds."""
+
+    lo: float = 0.0
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    why: str = ""
+
+    def holds(self, value):
+        above = value > self.lo if self.lo_open else value >= self.lo
+        return above and (value < self.hi if self.hi_open else value <= self.hi)
+
+    def text(self, name, units):
+        lo, hi = ("<" if self.lo_open else "<="), ("<" if self.hi_open else "<=")
+        bounds = f"{self.lo:g} {lo} {name} {hi} {self.hi:g}" + (f" {units}" if units else "")
+        return bounds + (f" ({self.why})" if self.why else "")
+
+
+def _param(units, check, kind=float, default=dataclasses.MISSING, optional=False):
+    """A dataclass field with its units, allowed values and type (read by the validation)."""
+    meta = {"units": units, "check": check, "kind": kind, "optional": optional}
+    return field(default=default, metadata=meta)
+
+
+_POS = _Range(lo_open=True)
+_UNIT = _Range(0.0, 1.0)
+_COUNT = _Range(1, 10**9)
+_DAMPING = _Range(0.0, 1.0, hi_open=True)
+_MODULUS = _Range(0.0, 1e12, lo_open=True)
+_FACTOR = _Range(0.0, 10.0)
+_SMALL = _Range(0.0, 1.0, lo_open=True)
+_STRENGTH = _Range(0.0, 1e10)
+_AREA = _Range(0.0, 1e-6, lo_open=True)
+_PRESSURE = _Range(0.0, 1e8, True, why="the study spans 0.1-10 MPa; near 100 MPa overlaps "
+                   "approach the radius for Em ~ 80-1000 MPa")
+_GRAINS = _Range(10, 10**6, why="3000 is the study's; more is beyond what this engine targets "
+                 "in memory and time")
+
+
+@dataclass(frozen=True)
+class CaseParams:
+    """Every parameter of one case, SI units (MODEL.md §2-§6). Build it with :func:`make_case`.
+
+    Case: ``cementation`` (a key of :data:`CEMENTATIONS`); ``pressure`` P_confinement [Pa];
+    ``k0_init`` [-] target lateral/vertical stress ratio of step h; ``grains`` [-];
+    ``model`` stiffness model of §6 ('global', 'local', 'constant'); ``preset`` the preset the
+    values started from ('paper', 'script', 'fast'; a label only: the values are as given);
+    ``seed`` [-] of the random generator.
+
+    Material (§3, §5): ``young_override`` [Pa] Em for every cementation (None: the table);
+    ``p_c_override`` [-] bonding probability (None: the table); ``young_untreated`` E_u [Pa];
+    ``ks_ratio`` [-] Ks/Kn (YADE's ``poisson``, MODEL's nu; not the packing's Poisson ratio);
+    ``alpha_b``, ``alpha_t`` [-] bending and twisting stiffness factors; ``mu`` [-] friction
+    coefficient tan(20 deg); ``sigma_n``, ``sigma_s`` [Pa] bond tensile and shear strengths;
+    ``area_min``, ``area_max`` [m^2] bounds of the A_b sampling (100 and 40000 um^2).
+
+    Grains, box, walls (§2): ``density`` [kg/m^3]; ``r_mean`` [m]; ``r_spread`` [-], radii
+    uniform in [r_mean (1 - r_spread), r_mean (1 + r_spread)]; ``box_edge_3000`` [m] box edge
+    for 3000 grains, scaled by (grains/3000)^(1/3); ``gravity`` [m/s^2] its magnitude;
+    ``wall_young`` [Pa] the walls' modulus (None: follows the grains').
+
+    Preparation (§5): ``n_ic`` [-] radius divisor at insertion; ``mu_ic`` [-] friction
+    coefficient then; ``growth_interval`` [steps]; ``growth_unbalanced`` [-] unbalanced force
+    below which radii grow; ``damping_ic`` [-] damping of steps b-d; ``damping`` [-] from step e;
+    ``p_cementation_ratio`` [-] P_cementation / P_confinement.
+
+    Integration (§3, §4): ``dt_factor`` [-] in dt = dt_factor min(R) / sqrt(E/rho);
+    ``shear_form`` 'incremental' (YADE: F_s += -Ks du_s) or 'total' (F_s = Ks Delta_s);
+    ``stiffness_interval`` [steps] between contact-stiffness updates; ``skin_factor`` [-]
+    neighbour skin over r_mean (a speed knob: it does not change the physics).
+
+    Equilibrium (§4, §6): ``tol_unbalanced`` [-]; ``tol_pressure`` [-] relative;
+    ``check_interval`` [steps]; ``min_checks`` [-] checks before equilibrium may be declared.
+
+    Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt.
+
+    Dissolution (§6): ``dA_early``, ``dA_late`` [-] dA over e^{m_log} um^2 before and after
+    ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
+    """
+
+    cementation: str = _param("", CEMENTATIONS, str)
+    pressure: float = _param("Pa", _PRESSURE)
+    k0_init: float = _param("", _Range(0.0, 3.0, True, why=_K0_WHY))
+    grains: int = _param("", _GRAINS, int, 3000)
+    model: str = _param("", MODELS, str, "global")
+    preset: str = _param("", tuple(PRESETS), str, "paper")
+    seed: int = _param("", _Range(0, 2**63 - 1, why="a NumPy seed is non-negative"), int, 0)
+    young_override: float | None = _param("Pa", _MODULUS, default=None, optional=True)
+    p_c_override: float | None = _param("", _UNIT, default=None, optional=True)
+    young_untreated: float = _param("Pa", _MODULUS, default=CEMENTATIONS["untreated"].young)
+    ks_ratio: float = _param("", _UNIT, default=0.25)
+    alpha_b: float = _param("", _FACTOR, default=0.5)
+    alpha_t: float = _param("", _FACTOR, default=0.5)
+    mu: float = _param("", _FACTOR, default=math.tan(math.radians(20.0)))
+    sigma_n: float = _param("Pa", _STRENGTH, default=2.75e6)
+    sigma_s: float = _param("Pa", _STRENGTH, default=6.6e6)
+    area_min: float = _param("m^2", _AREA, default=100 * UM2)
+    area_max: float = _param("m^2", _AREA, default=40000 * UM2)
+    density: float = _param("kg/m^3", _Range(0.0, 1e5, True), default=2650.0)
+    r_mean: float = _param("m", _Range(0.0, 1.0, True), default=100e-6)
+    r_spread: float = _param("", _Range(0.0, 1.0, hi_open=True, why="r_min > 0"), default=0.25)
+    box_edge_3000: float = _param("m", _Range(0.0, 10.0, True), default=2.8e-3)
+    gravity: float = _param("m/s^2", _Range(0.0, 1e3), default=9.81)
+    wall_young: float | None = _param("Pa", _MODULUS, default=None, optional=True)
+    n_ic: int = _param("", _Range(1, 10**4), int, 100)
+    mu_ic: float = _param("", _FACTOR, default=0.05)
+    growth_interval: int = _param("steps", _COUNT, int, 200)
+    growth_unbalanced: float = _param("", _POS, default=0.1)
+    damping_ic: float = _param("", _DAMPING, default=0.001)
+    damping: float = _param("", _DAMPING, default=0.0)
+    p_cementation_ratio: float = _param("", _SMALL, default=0.01)
+    dt_factor: float = _param("", _Range(0.0, 1.0, True, why=_DT_WHY), default=0.6)
+    shear_form: str = _param("", SHEAR_FORMS, str, "incremental")
+    stiffness_interval: int = _param("steps", _COUNT, int, 100)
+    skin_factor: float = _param("", _Range(0.0, 10.0, True, why="a speed knob"), default=0.1)
+    tol_unbalanced: float = _param("", _SMALL, default=0.01)
+    tol_pressure: float = _param("", _SMALL, default=0.01)
+    check_interval: int = _param("steps", _COUNT, int, 500)
+    min_checks: int = _param("", _COUNT, int, 11)
+    servo_kp: float = _param("m/N", _SMALL, default=1e-9)
+    vmax_top: float = _param("", _SMALL, default=5e-5)
+    vmax_lateral: float = _param("", _SMALL, default=2e-5)
+    dA_early: float = _param("", _Range(0.0, 100.0, True), default=0.02)
+    dA_late: float = _param("", _Range(0.0, 100.0, True), default=0.05)
+    dA_switch: float = _param("", _UNIT, default=0.95)
+    max_snapshots: int = _param("", _COUNT, int, 10000)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _checked(f, getattr(self, f.name)))
+        _check_consistency(self)
+
+    @property
+    def law(self):
+        """The :class:`Cementation` table entry of this case."""
+        return CEMENTATIONS[self.cementation]
+
+    @property
+    def young_cemented(self):
+        """Contact modulus E_cem [Pa] after cementation: the override, else the table (§5).
+
+        The untreated sample takes ``young_untreated`` (its table value by default).
+        """
+        if self.young_override is not None:
+            return self.young_override
+        return self.young_untreated if self.cementation == "untreated" else self.law.young
+
+    @property
+    def p_c(self):
+        """Probability [-] that a sphere-sphere contact is bonded at step f: override, else table."""
+        return self.law.p_c if self.p_c_override is None else self.p_c_override
+
+    @property
+    def box_edge(self):
+        """Box edge [m]: ``box_edge_3000 (grains / 3000)^(1/3)`` (MODEL.md §2)."""
+        return self.box_edge_3000 * (self.grains / 3000.0) ** (1.0 / 3.0)
+
+    @property
+    def p_cementation(self):
+        """Top-wall target of steps d-f [Pa]: ``p_cementation_ratio * pressure`` (§5 d)."""
+        return self.p_cementation_ratio * self.pressure
+
+    @property
+    def radius_range(self):
+        """Bounds (r_min, r_max) [m] of the uniform radius law: r_mean (1 -/+ r_spread)."""
+        return self.r_mean * (1.0 - self.r_spread), self.r_mean * (1.0 + self.r_spread)
+
+    @property
+    def skin(self):
+        """Neighbour-list skin [m]: ``skin_factor * r_mean`` (speed only, not physics)."""
+        return self.skin_factor * self.r_mean
+
+    def dA_schedule(self, fraction_broken):
+        """Bond-surface decrement of one dissolution increment (MODEL.md §6).
+
+        .. math:: dA = c \\, e^{m_{log}} \\; [\\mu m^2] \\times 10^{-12} \\; [m^2/\\mu m^2],
+                  \\quad c = dA_{early} \\text{ if } f < dA_{switch} \\text{ else } dA_{late}
+
+        Parameters
+        ----------
+        fraction_broken : float
+            Share [-] of the initial bonds broken so far, in [0, 1].
+
+        Returns
+        -------
+        float
+            dA [m^2] (m_log is for A in um^2, hence the conversion).
+        """
+        if self.cementation == "untreated":
+            raise StateError("dA_schedule: cementation 'untreated' has no bonds to dissolve")
+        if not (isinstance(fraction_broken, numbers.Real) and 0.0 <= fraction_broken <= 1.0):
+            raise ParameterError(f"fraction_broken = {fraction_broken!r} must be in [0, 1]")
+        c = self.dA_early if fraction_broken < self.dA_switch else self.dA_late
+        return c * math.exp(self.law.m_log) * UM2
+
+    def sample_bond_areas(self, rng, n):
+        """Draw n bond surfaces A_b [m^2] from the lognormal law of MODEL.md §5 f.
+
+        .. math:: p(A) = \\frac{1}{A s_{log} \\sqrt{2\\pi}}
+                  \\exp\\left(-\\frac{(\\ln A - m_{log})^2}{2 s_{log}^2}\\right),
+                  \\quad A \\text{ in } \\mu m^2,
+
+        truncated to [area_min, area_max] by redrawing the values outside. The untreated
+        sample has no bonds: zeros.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+        n : int
+            Number of surfaces.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) float64 [m^2].
+        """
+        if self.cementation == "untreated":
+            return np.zeros(n)
+        lo, hi = self.area_min / UM2, self.area_max / UM2
+        areas = rng.lognormal(self.law.m_log, self.law.s_log, n)
+        outside = (areas < lo) | (areas > hi)
+        while outside.any():
+            areas[outside] = rng.lognormal(self.law.m_log, self.law.s_log, int(outside.sum()))
+            outside = (areas < lo) | (areas > hi)
+        return areas * UM2
+
+    def to_attrs(self):
+        """Flat dict of netCDF-safe attributes (str, int, float); None is written 'none'."""
+        return {f.name: ("none" if v is None else v)
+                for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+
+    @classmethod
+    def from_attrs(cls, attrs):
+        """Inverse of :meth:`to_attrs`; keys that are not parameters are ignored."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        missing = [name for name in names if name not in attrs]
+        if missing:
+            raise ParameterError(f"attributes lack the parameters {missing}")
+        return cls(**{name: _from_attr(attrs[name]) for name in names})
+
+
+def make_case(cementation, pressure, k0_init, *, preset="paper", **overrides):
+    """Build the :class:`CaseParams` of one case: the preset's values, then the overrides.
+
+    Parameters
+    ----------
+    cementation : str
+        A key of :data:`CEMENTATIONS`.
+    pressure : float
+        P_confinement [Pa].
+    k0_init : float
+        Initial lateral/vertical stress ratio [-] of step h.
+    preset : str
+        'paper', 'script' or 'fast' (:data:`PRESETS`).
+    **overrides
+        Any other field of :class:`CaseParams`; unknown names are refused.
+    """
+    _check_choice("preset", preset, tuple(PRESETS))
+    names = [f.name for f in dataclasses.fields(CaseParams)]
+    for name in overrides:
+        if name not in names:
+            raise ParameterError(f"unknown parameter '{name}'{_hint(name, names)}")
+    values = {**PRESETS[preset], **overrides}
+    return CaseParams(cementation=cementation, pressure=pressure, k0_init=k0_init,
+                      preset=preset, **values)
+
+
+def _from_attr(value):
+    return None if isinstance(value, str) and value == "none" else value
+
+
+def _checked(f, value):
+    """The value of field f coerced to its type, or a ParameterError."""
+    meta = f.metadata
+    if value is None and meta["optional"]:
+        return None
+    kind = meta["kind"]
+    if kind is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{f.name} = {value!r} must be a string")
+        _check_choice(f.name, value, tuple(meta["check"]))
+        return value
+    want, what = (numbers.Integral, "an integer") if kind is int else (numbers.Real, "a number")
+    if isinstance(value, bool) or not isinstance(value, want):
+        raise ParameterError(f"{f.name} = {value!r} must be {what}")
+    value = kind(value)
+    check = meta["check"]
+    if not (math.isfinite(value) and check.holds(value)):
+        units = f" {meta['units']}" if meta["units"] else ""
+        raise ParameterError(f"{f.name} = {value!r}{units} is outside the allowed range: "
+                             f"{check.text(f.name, meta['units'])}")
+    return value
+
+
+def _check_choice(name, value, options):
+    if value not in options:
+        raise ParameterError(f"unknown {name} {value!r}; expected one of {list(options)}"
+                             f"{_hint(str(value), options)}")
+
+
+def _hint(name, options):
+    close = difflib.get_close_matches(name, options, n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def _check_consistency(p):
+    """Checks that involve several fields."""
+    if p.area_min >= p.area_max:
+        raise ParameterError(f"area_min = {p.area_min!r} m^2 must be below area_max = "
+                             f"{p.area_max!r} m^2")
+    if p.cementation == "untreated" and p.p_c_override not in (None, 0.0):
+        raise ParameterError(f"p_c_override = {p.p_c_override!r} with cementation 'untreated': "
+                             "it has no bond-area law; use 0 or None")
+    if p.cementation != "untreated":
+        inside = _lognormal_share(p.law, p.area_min / UM2, p.area_max / UM2)
+        if inside < _MIN_ACCEPTANCE:
+            raise ParameterError(
+                f"area bounds [{p.area_min!r}, {p.area_max!r}] m^2 keep {inside:.2g} of the "
+                f"bond-area law of {p.cementation!r}; need >= {_MIN_ACCEPTANCE:g} to sample it")
+    fraction = _solid_fraction(p)
+    if fraction > _MAX_SOLID_FRACTION:
+        raise ParameterError(
+            f"r_mean = {p.r_mean!r} m, r_spread = {p.r_spread!r} and box_edge_3000 = "
+            f"{p.box_edge_3000!r} m give a solid fraction {fraction:.3f} > "
+            f"{_MAX_SOLID_FRACTION} (denser than the densest sphere packing)")
+
+
+def _lognormal_share(law, lo, hi):
+    """Probability [-] that ln A ~ N(m_log, s_log^2) falls in [ln lo, ln hi] (A in um^2)."""
+    z_lo, z_hi = ((math.log(a) - law.m_log) / (law.s_log * math.sqrt(2.0)) for a in (lo, hi))
+    return 0.5 * (math.erf(z_hi) - math.erf(z_lo))
+
+
+def _solid_fraction(p):
+    """Solid fraction [-] of the grains at full size in the initial box.
+
+    .. math:: \\phi = \\frac{4 \\pi N \\langle r^3 \\rangle}{3 L^3}, \\quad
+              \\langle r^3 \\rangle = \\frac{(a + b)(a^2 + b^2)}{4} \\text{ for } r \\sim U[a, b]
+    """
+    a, b = p.radius_range
+    mean_r3 = (a + b) * (a * a + b * b) / 4.0
+    return p.grains * 4.0 * math.pi / 3.0 * mean_r3 / p.box_edge**3
+

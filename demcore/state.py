@@ -1,0 +1,219 @@
+"""State of the scene as explicit structs of arrays, MODEL.md §2-§3.
+
+Every field is a NumPy array (or a scalar) with its shape, dtype and SI unit given below.
+Kernels receive the arrays, never these objects; only the kernels of the module that owns a
+table write into it (contact.py the contact tables, motion.py the grains, walls.py the walls).
+
+Walls are the six faces of an axis-aligned box, in YADE's ``aabbWalls`` order
+``minX, maxX, minY, maxY, minZ, maxZ`` (index ``w``, axis ``w // 2``, outward normal sign
+``-1`` for even and ``+1`` for odd ``w``).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+WALL_NAMES = ("minX", "maxX", "minY", "maxY", "minZ", "maxZ")
+N_WALLS = 6
+
+# bond break modes, MODEL.md §3 (recorded per bond with the step)
+INTACT, BROKEN_TENSION, BROKEN_SHEAR, BROKEN_CHEMICAL = 0, 1, 2, 3
+
+
+@dataclass(slots=True)
+class Grains:
+    """Spheres.
+
+    pos (N, 3) float64 [m]; vel (N, 3) [m/s] and angvel (N, 3) [rad/s] at half steps (leapfrog);
+    ori (N, 4) unit quaternion (w, x, y, z), body to global; radius (N,) [m]; mass (N,) [kg];
+    inertia (N,) [kg m^2] (2/5 m r^2); force (N, 3) [N] and torque (N, 3) [N m]: the contact
+    force and torque of the last computed step (gravity excluded, as YADE's ``O.forces``).
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    angvel: np.ndarray
+    ori: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+    @classmethod
+    def from_positions(cls, pos, radius, density):
+        """Grains at rest with identity orientation; density [kg/m^3]."""
+        pos = np.ascontiguousarray(pos, dtype=np.float64)
+        radius = np.ascontiguousarray(radius, dtype=np.float64)
+        n = len(radius)
+        mass = 4.0 / 3.0 * np.pi * radius**3 * density
+        ori = np.zeros((n, 4))
+        ori[:, 0] = 1.0
+        z3 = lambda: np.zeros((n, 3))  # noqa: E731
+        return cls(pos, z3(), z3(), ori, radius, mass, 0.4 * mass * radius**2, z3(), z3())
+
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+
+@dataclass(slots=True)
+class Walls:
+    """Six axis-aligned planar walls.
+
+    coord (6,) [m]: position of each plane along its axis; vel (6,) [m/s] along its axis;
+    force (6, 3) [N]: contact force of the last step on each wall; young (6,) [Pa] and
+    ks_ratio (6,) [-]: the walls' materials (YADE ``young``, ``poisson``); tan_phi (6,) [-]:
+    wall friction (0: frictionless); servo (6,) bool: wall driven by the stress servo of
+    MODEL.md §2; target (6,) [Pa]: its target stress; vmax (6,) [m/s]: its speed limit.
+    """
+
+    coord: np.ndarray
+    vel: np.ndarray
+    force: np.ndarray
+    young: np.ndarray
+    ks_ratio: np.ndarray
+    tan_phi: np.ndarray
+    servo: np.ndarray
+    target: np.ndarray
+    vmax: np.ndarray
+
+    @classmethod
+    def box(cls, lo, hi, young, ks_ratio=0.25, tan_phi=0.0):
+        """Fixed frictionless walls on the faces of the box [lo, hi] (each (3,) [m])."""
+        coord = np.array([lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]], dtype=np.float64)
+        f6 = lambda v: np.full(N_WALLS, float(v))  # noqa: E731
+        return cls(coord, f6(0), np.zeros((N_WALLS, 3)), f6(young), f6(ks_ratio), f6(tan_phi),
+                   np.zeros(N_WALLS, dtype=np.bool_), f6(0), f6(0))
+
+    def extent(self) -> np.ndarray:
+        """Box edge lengths (3,) [m] between opposite walls."""
+        return self.coord[1::2] - self.coord[0::2]
+
+    def area(self, w: int) -> float:
+        """Current area [m^2] of wall w: the product of the two other box extents."""
+        e = self.extent()
+        return float(np.prod(np.delete(e, w // 2)))
+
+    def stress(self, w: int) -> float:
+        """Compressive normal stress [Pa] on wall w (force along its outward normal / area)."""
+        sign = 1.0 if w % 2 else -1.0
+        return sign * self.force[w, w // 2] / self.area(w)
+
+
+@dataclass(slots=True)
+class Pairs:
+    """Sphere-sphere candidate pairs with their contact history (persistent table).
+
+    The table holds every pair closer than r_i + r_j + skin at the last neighbour rebuild
+    (neighbours.py); ``active`` marks the real contacts. Per pair: i < j (M,) int32;
+    active (M,) int8; born (M,) int64 step of creation; normal (M, 3) unit, from i to j;
+    un (M,) [m] overlap (positive in compression); fn (M,) [N] normal force (compression
+    positive); fs (M, 3) [N] shear force on j; kn, ks (M,) [N/m]; kr, ktw (M,) [N m/rad];
+    tan_phi (M,) [-]; q1_0, q2_0 (M, 4): orientations at creation; twist (M,) [rad] and
+    bending (M, 3) [rad]: relative rotations since creation; bond (M,) int32: index into
+    :class:`Bonds`, -1 if the contact carries no bond.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    active: np.ndarray
+    born: np.ndarray
+    normal: np.ndarray
+    un: np.ndarray
+    fn: np.ndarray
+    fs: np.ndarray
+    kn: np.ndarray
+    ks: np.ndarray
+    kr: np.ndarray
+    ktw: np.ndarray
+    tan_phi: np.ndarray
+    q1_0: np.ndarray
+    q2_0: np.ndarray
+    twist: np.ndarray
+    bending: np.ndarray
+    bond: np.ndarray
+
+    @classmethod
+    def empty(cls, m: int = 0):
+        z = lambda *s: np.zeros((m, *s))  # noqa: E731
+        return cls(np.zeros(m, np.int32), np.zeros(m, np.int32), np.zeros(m, np.int8),
+                   np.zeros(m, np.int64), z(3), z(), z(), z(3), z(), z(), z(), z(), z(),
+                   z(4), z(4), z(), z(3), np.full(m, -1, np.int32))
+
+    @property
+    def m(self) -> int:
+        return len(self.i)
+
+
+@dataclass(slots=True)
+class WallContacts:
+    """Sphere-wall contacts, dense (N, 6): one slot per grain and wall.
+
+    active (N, 6) int8; sign (N, 6) int8: the stored normal is ``sign * e_axis`` (from the
+    wall towards the grain centre); un (N, 6) [m]; fn (N, 6) [N]; fs (N, 6, 3) [N] shear force
+    on the grain; kn, ks (N, 6) [N/m]; tan_phi (N, 6) [-]. Walls carry no moments.
+    """
+
+    active: np.ndarray
+    sign: np.ndarray
+    un: np.ndarray
+    fn: np.ndarray
+    fs: np.ndarray
+    kn: np.ndarray
+    ks: np.ndarray
+    tan_phi: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int):
+        z = lambda *s: np.zeros((n, N_WALLS, *s))  # noqa: E731
+        return cls(np.zeros((n, N_WALLS), np.int8), np.zeros((n, N_WALLS), np.int8),
+                   z(), z(), z(3), z(), z(), z())
+
+
+@dataclass(slots=True)
+class Bonds:
+    """Cement bonds made at cementation (MODEL.md §5 f), kept after they break.
+
+    i, j (B,) int32 grains; area (B,) [m^2] current bond surface A_b; area0 (B,) [m^2] at
+    cementation; mode (B,) int8: INTACT, BROKEN_TENSION, BROKEN_SHEAR or BROKEN_CHEMICAL;
+    step (B,) int64: step of breakage (-1 while intact). Strengths: tensile
+    ``sigma_n * A_b`` [N], shear ``sigma_s * A_b`` [N].
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    area: np.ndarray
+    area0: np.ndarray
+    mode: np.ndarray
+    step: np.ndarray
+
+    @classmethod
+    def empty(cls):
+        return cls.new(np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
+
+    @classmethod
+    def new(cls, i, j, area):
+        b = len(area)
+        area = np.asarray(area, dtype=np.float64)
+        return cls(np.asarray(i, np.int32), np.asarray(j, np.int32), area.copy(), area.copy(),
+                   np.zeros(b, np.int8), np.full(b, -1, np.int64))
+
+    @property
+    def intact(self) -> np.ndarray:
+        return self.mode == INTACT
+
+    def count(self, mode: int) -> int:
+        return int(np.count_nonzero(self.mode == mode))
+
+
+def to_arrays(obj, prefix: str) -> dict:
+    """Flatten a state dataclass into ``{prefix + field: array}`` (for checkpoints)."""
+    return {prefix + f.name: np.asarray(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+
+
+def from_arrays(cls, arrays: dict, prefix: str):
+    """Inverse of :func:`to_arrays`."""
+    return cls(**{f.name: np.array(arrays[prefix + f.name]) for f in dataclasses.fields(cls)})
