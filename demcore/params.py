@@ -1,9 +1,7 @@
 """Case parameters, MODEL.md §2, §4-§6 and §8: one frozen record, checked at the door.
 
-Every parameter of a case lives in :class:`CaseParams`, in SI units. :func:`make_case` builds one
-from a named preset (``paper``, ``script``, ``fast``) and keyword overrides; every value is
-validated when the record is made, and a refusal is a :class:`~demcore.errors.ParameterError`
-naming the parameter, its value and the allowed range (STYLE §5.9).
+:func:`make_case` builds a :class:`CaseParams` (SI units) from a preset and overrides; a bad
+value is refused with a ParameterError naming it, its value and the allowed range (STYLE §5.9).
 """
 import dataclasses
 import difflib
@@ -17,8 +15,7 @@ import numpy as np
 
 from .errors import ParameterError, StateError
 
-UM2 = 1e-12
-"""One square micrometre in square metres [m^2/um^2]: the bond-area law is written in um^2."""
+UM2 = 1e-12  # [m^2/um^2]: the bond-area law of MODEL.md §5 is written for A in um^2
 
 
 class Cementation(NamedTuple):
@@ -47,10 +44,9 @@ PRESETS = MappingProxyType({
     "paper": MappingProxyType({}),
     "script": MappingProxyType({"tol_unbalanced": 0.015, "tol_pressure": 0.005,
                                 "dA_late": 0.1, "dA_switch": 0.90}),
-    # 'fast' equals 'paper' until a later issue tunes it.
-    "fast": MappingProxyType({}),
+    "fast": MappingProxyType({}),  # equals 'paper' until a later issue tunes it
 })
-"""Presets of MODEL.md: name -> values that differ from the dataclass defaults (``paper``)."""
+"""Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
 _DT_WHY = ("above ~1 the explicit integration of the stiffest contacts with a few neighbours is "
            "unstable; the engine also checks the critical step at run time")
@@ -80,9 +76,10 @@ class _Range:
         return bounds + (f" ({self.why})" if self.why else "")
 
 
-def _param(units, check, kind=float, default=dataclasses.MISSING, optional=False):
-    """A dataclass field with its units, allowed values and type (read by the validation)."""
-    meta = {"units": units, "check": check, "kind": kind, "optional": optional}
+def _param(units, check, kind=float, default=dataclasses.MISSING):
+    """A dataclass field with its units, allowed values and type (read by the validation);
+    a field whose default is None is optional."""
+    meta = {"units": units, "check": check, "kind": kind, "optional": default is None}
     return field(default=default, metadata=meta)
 
 
@@ -93,6 +90,7 @@ _DAMPING = _Range(0.0, 1.0, hi_open=True)
 _MODULUS = _Range(0.0, 1e12, lo_open=True)
 _FACTOR = _Range(0.0, 10.0)
 _SMALL = _Range(0.0, 1.0, lo_open=True)
+_TOL = _Range(0.0, 1.0, lo_open=True, hi_open=True)
 _STRENGTH = _Range(0.0, 1e10)
 _AREA = _Range(0.0, 1e-6, lo_open=True)
 _PRESSURE = _Range(0.0, 1e8, True, why="the study spans 0.1-10 MPa; near 100 MPa overlaps "
@@ -135,9 +133,7 @@ class CaseParams:
 
     Equilibrium (§4, §6): ``tol_unbalanced`` [-]; ``tol_pressure`` [-] relative;
     ``check_interval`` [steps]; ``min_checks`` [-] checks before equilibrium may be declared.
-
     Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt.
-
     Dissolution (§6): ``dA_early``, ``dA_late`` [-] dA over e^{m_log} um^2 before and after
     ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
     """
@@ -149,8 +145,8 @@ class CaseParams:
     model: str = _param("", MODELS, str, "global")
     preset: str = _param("", tuple(PRESETS), str, "paper")
     seed: int = _param("", _Range(0, 2**63 - 1, why="a NumPy seed is non-negative"), int, 0)
-    young_override: float | None = _param("Pa", _MODULUS, default=None, optional=True)
-    p_c_override: float | None = _param("", _UNIT, default=None, optional=True)
+    young_override: float | None = _param("Pa", _MODULUS, default=None)
+    p_c_override: float | None = _param("", _UNIT, default=None)
     young_untreated: float = _param("Pa", _MODULUS, default=CEMENTATIONS["untreated"].young)
     ks_ratio: float = _param("", _UNIT, default=0.25)
     alpha_b: float = _param("", _FACTOR, default=0.5)
@@ -165,7 +161,7 @@ class CaseParams:
     r_spread: float = _param("", _Range(0.0, 1.0, hi_open=True, why="r_min > 0"), default=0.25)
     box_edge_3000: float = _param("m", _Range(0.0, 10.0, True), default=2.8e-3)
     gravity: float = _param("m/s^2", _Range(0.0, 1e3), default=9.81)
-    wall_young: float | None = _param("Pa", _MODULUS, default=None, optional=True)
+    wall_young: float | None = _param("Pa", _MODULUS, default=None)
     n_ic: int = _param("", _Range(1, 10**4), int, 100)
     mu_ic: float = _param("", _FACTOR, default=0.05)
     growth_interval: int = _param("steps", _COUNT, int, 200)
@@ -177,8 +173,8 @@ class CaseParams:
     shear_form: str = _param("", SHEAR_FORMS, str, "incremental")
     stiffness_interval: int = _param("steps", _COUNT, int, 100)
     skin_factor: float = _param("", _Range(0.0, 10.0, True, why="a speed knob"), default=0.1)
-    tol_unbalanced: float = _param("", _SMALL, default=0.01)
-    tol_pressure: float = _param("", _SMALL, default=0.01)
+    tol_unbalanced: float = _param("", _TOL, default=0.01)
+    tol_pressure: float = _param("", _TOL, default=0.01)
     check_interval: int = _param("steps", _COUNT, int, 500)
     min_checks: int = _param("", _COUNT, int, 11)
     servo_kp: float = _param("m/N", _SMALL, default=1e-9)
@@ -211,7 +207,7 @@ class CaseParams:
 
     @property
     def p_c(self):
-        """Probability [-] that a sphere-sphere contact is bonded at step f: override, else table."""
+        """Probability [-] that a sphere-sphere contact bonds at step f: override, else table."""
         return self.law.p_c if self.p_c_override is None else self.p_c_override
 
     @property
@@ -235,20 +231,13 @@ class CaseParams:
         return self.skin_factor * self.r_mean
 
     def dA_schedule(self, fraction_broken):
-        """Bond-surface decrement of one dissolution increment (MODEL.md §6).
+        r"""Bond-surface decrement dA [m^2] of one dissolution increment (MODEL.md §6).
 
-        .. math:: dA = c \\, e^{m_{log}} \\; [\\mu m^2] \\times 10^{-12} \\; [m^2/\\mu m^2],
-                  \\quad c = dA_{early} \\text{ if } f < dA_{switch} \\text{ else } dA_{late}
+        .. math:: dA = c \, e^{m_{log}} \, [\mu m^2] \times 10^{-12} \, [m^2/\mu m^2],
+                  \quad c = dA_{early} \text{ if } f < dA_{switch} \text{ else } dA_{late}
 
-        Parameters
-        ----------
-        fraction_broken : float
-            Share [-] of the initial bonds broken so far, in [0, 1].
-
-        Returns
-        -------
-        float
-            dA [m^2] (m_log is for A in um^2, hence the conversion).
+        ``fraction_broken`` f [-] in [0, 1] is the share of the initial bonds broken so far;
+        m_log is for A in um^2, hence the conversion to m^2.
         """
         if self.cementation == "untreated":
             raise StateError("dA_schedule: cementation 'untreated' has no bonds to dissolve")
@@ -258,25 +247,14 @@ class CaseParams:
         return c * math.exp(self.law.m_log) * UM2
 
     def sample_bond_areas(self, rng, n):
-        """Draw n bond surfaces A_b [m^2] from the lognormal law of MODEL.md §5 f.
+        r"""Draw n bond surfaces A_b [m^2] from the lognormal law of MODEL.md §5 f.
 
-        .. math:: p(A) = \\frac{1}{A s_{log} \\sqrt{2\\pi}}
-                  \\exp\\left(-\\frac{(\\ln A - m_{log})^2}{2 s_{log}^2}\\right),
-                  \\quad A \\text{ in } \\mu m^2,
+        .. math:: p(A) = \frac{1}{A s_{log} \sqrt{2\pi}}
+                  \exp\left(-\frac{(\ln A - m_{log})^2}{2 s_{log}^2}\right),
+                  \quad A \text{ in } \mu m^2,
 
-        truncated to [area_min, area_max] by redrawing the values outside. The untreated
-        sample has no bonds: zeros.
-
-        Parameters
-        ----------
-        rng : numpy.random.Generator
-        n : int
-            Number of surfaces.
-
-        Returns
-        -------
-        numpy.ndarray
-            (n,) float64 [m^2].
+        truncated to [area_min, area_max] by redrawing the values outside. ``rng`` is a
+        numpy Generator; returns (n,) float64 [m^2], zeros when untreated (no bonds).
         """
         if self.cementation == "untreated":
             return np.zeros(n)
@@ -300,7 +278,8 @@ class CaseParams:
         missing = [name for name in names if name not in attrs]
         if missing:
             raise ParameterError(f"attributes lack the parameters {missing}")
-        return cls(**{name: _from_attr(attrs[name]) for name in names})
+        return cls(**{name: None if isinstance(attrs[name], str) and attrs[name] == "none"
+                      else attrs[name] for name in names})
 
 
 def make_case(cementation, pressure, k0_init, *, preset="paper", **overrides):
@@ -310,14 +289,12 @@ def make_case(cementation, pressure, k0_init, *, preset="paper", **overrides):
     ----------
     cementation : str
         A key of :data:`CEMENTATIONS`.
-    pressure : float
-        P_confinement [Pa].
-    k0_init : float
-        Initial lateral/vertical stress ratio [-] of step h.
+    pressure, k0_init : float
+        P_confinement [Pa] and the lateral/vertical stress ratio [-] of step h.
     preset : str
-        'paper', 'script' or 'fast' (:data:`PRESETS`).
+        A key of :data:`PRESETS`: 'paper', 'script' or 'fast'.
     **overrides
-        Any other field of :class:`CaseParams`; unknown names are refused.
+        Other fields of :class:`CaseParams`; unknown names are refused.
     """
     _check_choice("preset", preset, tuple(PRESETS))
     names = [f.name for f in dataclasses.fields(CaseParams)]
@@ -327,10 +304,6 @@ def make_case(cementation, pressure, k0_init, *, preset="paper", **overrides):
     values = {**PRESETS[preset], **overrides}
     return CaseParams(cementation=cementation, pressure=pressure, k0_init=k0_init,
                       preset=preset, **values)
-
-
-def _from_attr(value):
-    return None if isinstance(value, str) and value == "none" else value
 
 
 def _checked(f, value):
@@ -396,10 +369,10 @@ def _lognormal_share(law, lo, hi):
 
 
 def _solid_fraction(p):
-    """Solid fraction [-] of the grains at full size in the initial box.
+    r"""Solid fraction [-] of the grains at full size in the initial box.
 
-    .. math:: \\phi = \\frac{4 \\pi N \\langle r^3 \\rangle}{3 L^3}, \\quad
-              \\langle r^3 \\rangle = \\frac{(a + b)(a^2 + b^2)}{4} \\text{ for } r \\sim U[a, b]
+    .. math:: \phi = \frac{4 \pi N \langle r^3 \rangle}{3 L^3}, \quad
+              \langle r^3 \rangle = \frac{(a + b)(a^2 + b^2)}{4} \text{ for } r \sim U[a, b]
     """
     a, b = p.radius_range
     mean_r3 = (a + b) * (a * a + b * b) / 4.0

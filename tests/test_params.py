@@ -1,0 +1,210 @@
+"""Tests of demcore.params: MODEL.md §5 table, presets, validation at the door, attributes."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from demcore.errors import ParameterError, StateError
+from demcore.params import CEMENTATIONS, PRESETS, UM2, CaseParams, make_case
+
+FIELDS = [f.name for f in dataclasses.fields(CaseParams)]
+
+
+def case(**overrides):
+    return make_case("13MB", 1e6, 0.7, **overrides)
+
+
+def test_cementation_table_is_model_md_section_5():
+    expected = {  # name: (Em MPa, p_c %, m_log, s_log)
+        "untreated": (80, 0, None, None), "2T": (300, 13, 6.79, 0.70),
+        "2MB": (320, 88, 7.69, 0.60), "11BB": (760, 98, 8.01, 0.88),
+        "13BT": (860, 100, 8.44, 0.92), "13MB": (1000, 100, 8.77, 0.73),
+    }
+    assert set(CEMENTATIONS) == set(expected)
+    for name, (young, p_c, m_log, s_log) in expected.items():
+        law = CEMENTATIONS[name]
+        assert law.young == pytest.approx(young * 1e6)
+        assert law.p_c == pytest.approx(p_c / 100)
+        assert (law.m_log, law.s_log) == (m_log, s_log)
+
+
+def test_paper_defaults_are_model_md_values():
+    p = case()
+    assert p.preset == "paper" and p.grains == 3000 and p.model == "global"
+    assert p.mu == pytest.approx(0.364, abs=5e-4)
+    assert (p.ks_ratio, p.alpha_b, p.alpha_t, p.density) == (0.25, 0.5, 0.5, 2650.0)
+    assert (p.sigma_n, p.sigma_s, p.young_untreated) == (2.75e6, 6.6e6, 80e6)
+    assert p.area_min == pytest.approx(100 * UM2) and p.area_max == pytest.approx(40000 * UM2)
+    assert p.radius_range == pytest.approx((75e-6, 125e-6))
+    assert (p.n_ic, p.growth_interval, p.growth_unbalanced, p.damping_ic) == (100, 200, 0.1, 0.001)
+    assert (p.mu_ic, p.p_cementation_ratio, p.dt_factor) == (0.05, 0.01, 0.6)
+    assert (p.tol_unbalanced, p.tol_pressure) == (0.01, 0.01)
+    assert (p.check_interval, p.min_checks) == (500, 11)
+    assert (p.servo_kp, p.vmax_top, p.vmax_lateral) == (1e-9, 5e-5, 2e-5)
+    assert (p.dA_early, p.dA_late, p.dA_switch) == (0.02, 0.05, 0.95)
+    assert (p.stiffness_interval, p.shear_form, p.gravity) == (100, "incremental", 9.81)
+    assert p.wall_young is None and p.young_override is None and p.p_c_override is None
+
+
+def test_script_preset_changes_only_its_values():
+    paper, script = case(), make_case("13MB", 1e6, 0.7, preset="script")
+    changed = {f for f in FIELDS if getattr(paper, f) != getattr(script, f)}
+    assert changed == {"preset", "tol_unbalanced", "tol_pressure", "dA_late", "dA_switch"}
+    assert (script.tol_unbalanced, script.tol_pressure) == (0.015, 0.005)
+    assert (script.dA_late, script.dA_switch) == (0.1, 0.9)
+    assert set(PRESETS) == {"paper", "script", "fast"}
+
+
+def test_override_wins_over_preset():
+    p = make_case("2T", 1e5, 0.2, preset="script", tol_pressure=0.02, grains=500)
+    assert (p.tol_pressure, p.tol_unbalanced, p.grains) == (0.02, 0.015, 500)
+
+
+# One bad value (or more) per field: the test below checks that every field is covered.
+BAD = {
+    "cementation": ["mediun", 3], "pressure": [0.0, -1e6, 2e8, math.nan, "1e6"],
+    "k0_init": [0.0, -0.5, 3.5, math.inf], "grains": [9, 10**7, 3000.5, True],
+    "model": ["glob", None], "preset": ["papr"], "seed": [-1, 1.5],
+    "young_override": [0.0, -1e9, 1e13], "p_c_override": [-0.1, 1.1],
+    "young_untreated": [0.0], "ks_ratio": [-0.1, 1.5], "alpha_b": [-1.0], "alpha_t": [-1.0],
+    "mu": [-0.1], "sigma_n": [-1.0], "sigma_s": [-1.0], "area_min": [0.0, -1e-10],
+    "area_max": [0.0, 1.0], "density": [0.0], "r_mean": [0.0, -1e-4], "r_spread": [1.0, -0.1],
+    "box_edge_3000": [0.0], "gravity": [-9.81], "wall_young": [0.0], "n_ic": [0, 2.5],
+    "mu_ic": [-0.05], "growth_interval": [0], "growth_unbalanced": [0.0], "damping_ic": [1.0],
+    "damping": [-0.1, 1.0], "p_cementation_ratio": [0.0, 1.5], "dt_factor": [0.0, 1.2, -0.6],
+    "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
+    "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
+    "min_checks": [0], "servo_kp": [0.0], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
+    "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
+}
+BAD_CASES = [(name, value) for name, values in BAD.items() for value in values]
+
+
+def test_every_field_has_a_bad_value_case():
+    assert set(BAD) == set(FIELDS)
+
+
+@pytest.mark.parametrize(("name", "value"), BAD_CASES, ids=[f"{n}={v!r}" for n, v in BAD_CASES])
+def test_bad_value_refused_with_name_and_value(name, value):
+    values = {"cementation": "13MB", "pressure": 1e6, "k0_init": 0.7, name: value}
+    with pytest.raises(ParameterError) as info:
+        CaseParams(**values)
+    message = str(info.value)
+    assert name in message
+    assert repr(value) in message or repr(float(value)) in message
+
+
+def test_range_message_gives_range_and_reason():
+    with pytest.raises(ParameterError, match=r"0 < dt_factor <= 1 .*unstable.*critical step"):
+        case(dt_factor=1.5)
+    with pytest.raises(ParameterError, match=r"0 < k0_init <= 3 .*Rankine"):
+        make_case("13MB", 1e6, 4.0)
+    with pytest.raises(ParameterError, match=r"pressure = -1.0 Pa .*0 < pressure <= 1e\+08 Pa"):
+        make_case("13MB", -1.0, 0.7)
+
+
+def test_unknown_names_get_a_suggestion():
+    with pytest.raises(ParameterError,
+                       match=r"unknown parameter 'presure'; did you mean 'pressure'\?"):
+        make_case("13MB", 1e6, 0.7, presure=1e5)
+    with pytest.raises(ParameterError, match=r"unknown cementation '13M'; expected one of .*"
+                                             r"'untreated'.*did you mean '13MB'\?"):
+        make_case("13M", 1e6, 0.7)
+    with pytest.raises(ParameterError, match=r"unknown preset 'papr'.*did you mean 'paper'\?"):
+        make_case("13MB", 1e6, 0.7, preset="papr")
+
+
+@pytest.mark.parametrize(("overrides", "match"), [
+    ({"area_min": 2e-8, "area_max": 1e-8}, "must be below area_max"),
+    ({"area_min": 5e-7, "area_max": 1e-6}, "bond-area law"),
+    ({"box_edge_3000": 2.0e-3}, "solid fraction"),
+    ({"r_mean": 120e-6}, "solid fraction"),
+], ids=["area-order", "area-bounds-off-law", "box-too-small", "grains-too-big"])
+def test_inconsistent_fields_refused(overrides, match):
+    with pytest.raises(ParameterError, match=match):
+        case(**overrides)
+
+
+def test_untreated_cannot_be_given_bonds():
+    with pytest.raises(ParameterError, match="p_c_override = 0.5 with cementation 'untreated'"):
+        make_case("untreated", 1e6, 0.7, p_c_override=0.5)
+    assert make_case("untreated", 1e6, 0.7, p_c_override=0.0).p_c == 0.0
+
+
+def test_numbers_are_coerced_and_record_is_frozen():
+    p = make_case("2T", 100000, 1, grains=np.int64(1600), seed=np.int64(7))
+    assert type(p.pressure) is float and type(p.k0_init) is float
+    assert type(p.grains) is int and type(p.seed) is int
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.pressure = 2e6
+
+
+def test_derived_values():
+    p = case()
+    assert p.young_cemented == 1000e6 and p.p_c == 1.0
+    assert case(young_override=5e8, p_c_override=0.5).young_cemented == 5e8
+    assert case(young_override=5e8, p_c_override=0.5).p_c == 0.5
+    assert make_case("untreated", 1e6, 0.7, young_untreated=90e6).young_cemented == 90e6
+    assert p.box_edge == pytest.approx(2.8e-3)
+    assert case(grains=24000).box_edge == pytest.approx(5.6e-3)
+    assert p.p_cementation == pytest.approx(1e4)
+    assert p.skin == pytest.approx(10e-6)
+
+
+def test_dA_schedule_paper_and_script():
+    paper, script = case(), make_case("13MB", 1e6, 0.7, preset="script")
+    unit = math.exp(8.77) * 1e-12  # e^{m_log} um^2 in m^2
+    assert paper.dA_schedule(0.0) == pytest.approx(0.02 * unit)
+    assert paper.dA_schedule(0.949) == pytest.approx(0.02 * unit)
+    assert paper.dA_schedule(0.95) == pytest.approx(0.05 * unit)
+    assert script.dA_schedule(0.89) == pytest.approx(0.02 * unit)
+    assert script.dA_schedule(0.90) == pytest.approx(0.1 * unit)
+    with pytest.raises(ParameterError, match="fraction_broken"):
+        paper.dA_schedule(1.5)
+    with pytest.raises(StateError, match="untreated"):
+        make_case("untreated", 1e6, 0.7).dA_schedule(0.0)
+
+
+@pytest.mark.parametrize("name", ["2T", "11BB", "13MB"])
+def test_bond_areas_follow_the_truncated_lognormal(name):
+    p = make_case(name, 1e6, 0.7)
+    areas = p.sample_bond_areas(np.random.default_rng(3), 4000)
+    assert areas.shape == (4000,)
+    assert areas.min() >= p.area_min and areas.max() <= p.area_max
+    # independent law: ln(A / um^2) ~ normal(m_log, s_log) truncated to the log-bounds
+    law = CEMENTATIONS[name]
+    lo, hi = ((np.log(b / UM2) - law.m_log) / law.s_log for b in (p.area_min, p.area_max))
+    reference = stats.truncnorm(lo, hi, loc=law.m_log, scale=law.s_log)
+    assert stats.kstest(np.log(areas / UM2), reference.cdf).pvalue > 1e-3
+    again = p.sample_bond_areas(np.random.default_rng(3), 4000)
+    np.testing.assert_array_equal(areas, again)
+
+
+def test_untreated_has_no_bond_area():
+    p = make_case("untreated", 1e6, 0.7)
+    np.testing.assert_array_equal(p.sample_bond_areas(np.random.default_rng(0), 5), np.zeros(5))
+
+
+@pytest.mark.parametrize("overrides", [{}, {"young_override": 1e9, "p_c_override": 0.5,
+                                            "wall_young": 2e9, "seed": 12, "preset": "script"}],
+                         ids=["defaults", "overrides"])
+def test_attrs_round_trip(overrides):
+    preset = overrides.pop("preset", "paper")
+    p = make_case("11BB", 1e5, 0.2, preset=preset, **overrides)
+    attrs = p.to_attrs()
+    assert set(attrs) == set(FIELDS)
+    assert all(type(v) in (str, int, float) for v in attrs.values())
+    if p.young_override is None:
+        assert attrs["young_override"] == "none"
+    numpy_attrs = {k: (np.float64(v) if type(v) is float else np.int64(v) if type(v) is int else v)
+                   for k, v in attrs.items()}
+    assert CaseParams.from_attrs({**numpy_attrs, "title": "ignored"}) == p
+
+
+def test_from_attrs_names_missing_parameters():
+    attrs = case().to_attrs()
+    del attrs["sigma_n"]
+    with pytest.raises(ParameterError, match="sigma_n"):
+        CaseParams.from_attrs(attrs)
