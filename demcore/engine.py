@@ -19,6 +19,7 @@ import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from . import neighbours
@@ -113,14 +114,15 @@ class Simulation:
     """Grains, walls, contact tables and the integrator settings, advanced by :meth:`run`.
 
     dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] servo gain;
-    skin [m] Verlet skin; step: steps done so far. Counters ``n_created``,
+    skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
+    below 2000 grains, where a parallel launch costs more than it saves, else all cores). Counters ``n_created``,
     ``n_broken_tension``, ``n_broken_shear`` accumulate over the run.
     """
 
     def __init__(self, grains: Grains, walls: Walls, material: Material, dt: float, *,
                  gravity=(0.0, 0.0, 0.0), damping=0.0, kp=1e-9, skin=None,
                  pairs: Pairs | None = None, wall_contacts: WallContacts | None = None,
-                 bonds: Bonds | None = None, step=0):
+                 bonds: Bonds | None = None, step=0, threads=None):
         self.grains, self.walls, self.material = grains, walls, material
         self.dt = float(dt)
         self.gravity = np.asarray(gravity, dtype=np.float64)
@@ -129,6 +131,7 @@ class Simulation:
         self.bonds = bonds if bonds is not None else Bonds.empty()
         self.wall_contacts = wall_contacts or WallContacts.empty(grains.n)
         self.step = int(step)
+        self.threads = int(threads or (1 if grains.n < 2000 else numba.config.NUMBA_NUM_THREADS))
         self.counts = np.zeros(4, np.int64)
         self.pairs = pairs if pairs is not None else Pairs.empty()
         self._rebuild()
@@ -169,9 +172,12 @@ class Simulation:
         return crit
 
     def run(self, nsteps: int):
-        """Advance ``nsteps`` steps; raises InstabilityError on a non-finite state."""
+        """Advance ``nsteps`` steps; raises InstabilityError on a non-finite state or when the
+        time step is above the critical step of the contacts present (checked before the run
+        and each time the kernel returns: at the end, or at a neighbour rebuild)."""
         self.check_timestep()
         stepper = make_stepper(self.features)
+        numba.set_num_threads(self.threads)
         done = 0
         while done < nsteps:
             if self._max_move() <= 0.0:
@@ -200,6 +206,7 @@ class Simulation:
                     f"against a critical step of {self.check_timestep_value():.4g} s")
             if status & REBUILD:
                 self._rebuild()
+            self.check_timestep()
 
     def check_timestep_value(self) -> float:
         p, c = self.pairs, self.wall_contacts
