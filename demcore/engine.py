@@ -15,6 +15,7 @@ is a constant ``False`` in the compiled code, so it costs nothing.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -28,7 +29,8 @@ from .errors import InstabilityError
 from .jit import njit
 from .motion import accumulate, critical_timestep, newton
 from .neighbours import max_displacement
-from .state import BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls
+from .state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls,
+                    from_arrays, to_arrays)
 from .walls import servo
 
 REBUILD, NONFINITE = 1, 2
@@ -89,6 +91,10 @@ def make_stepper(features: Features):
         return nsteps, 0
 
     return run
+
+
+_TABLES = (("g_", Grains, "grains"), ("w_", Walls, "walls"), ("p_", Pairs, "pairs"),
+           ("c_", WallContacts, "wall_contacts"), ("b_", Bonds, "bonds"))
 
 
 @dataclass
@@ -212,6 +218,29 @@ class Simulation:
         p, c = self.pairs, self.wall_contacts
         return critical_timestep(p.i, p.j, p.active, p.kn, p.ks, self.grains.mass, c.active,
                                  c.kn, c.ks)[0]
+
+    # --- checkpoints -------------------------------------------------------------------------
+    def state(self) -> tuple[dict, dict]:
+        """(arrays, meta): everything needed to continue this run bit for bit."""
+        arrays = {"counts": self.counts.copy()}
+        for prefix, _, name in _TABLES:
+            arrays.update(to_arrays(getattr(self, name), prefix))
+        meta = dict(material=dataclasses.asdict(self.material), dt=self.dt,
+                    gravity=self.gravity.tolist(), damping=self.damping, kp=self.kp,
+                    skin=self.skin, step=self.step, threads=self.threads)
+        return arrays, meta
+
+    @classmethod
+    def from_state(cls, arrays: dict, meta: dict) -> "Simulation":
+        """Inverse of :meth:`state`."""
+        tables = {name: from_arrays(kind, arrays, prefix) for prefix, kind, name in _TABLES}
+        sim = cls(tables["grains"], tables["walls"], Material(**meta["material"]), meta["dt"],
+                  gravity=meta["gravity"], damping=meta["damping"], kp=meta["kp"],
+                  skin=meta["skin"], pairs=tables["pairs"],
+                  wall_contacts=tables["wall_contacts"], bonds=tables["bonds"],
+                  step=meta["step"], threads=meta["threads"])
+        sim.counts[:] = arrays["counts"]
+        return sim
 
     # --- edits between steps (the protocol's API) -----------------------------------------
     def set_moduli(self, young_pairs, young_walls=None, shear_form="incremental"):

@@ -1,0 +1,190 @@
+"""The ``debond`` command: run one case, a small demo, or summarise a result file.
+
+    debond run --cementation 13MB --pressure 1e6 --k0 0.7 --grains 3000 --model global --out results/
+    debond demo
+    debond info results/FILE.nc
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from .errors import InstabilityError, OutputError, ParameterError, StateError
+
+DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=300, model="global")
+
+
+def _value(text):
+    """A --set value: int, float, 'none' or text."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return None if text.lower() == "none" else text
+
+
+class Progress:
+    """Progress bar (tqdm) over the equilibrium checks and the dissolution snapshots."""
+
+    def __init__(self, enabled=True):
+        from tqdm import tqdm
+
+        self.bar = tqdm(disable=not enabled, unit=" checks", dynamic_ncols=True, mininterval=1.0)
+        self.t0 = time.perf_counter()
+        self.info = {}
+
+    def __call__(self, event, **info):
+        if event == "check":
+            self.bar.update(1)
+            self.info.update(phase=info["phase"], unbalanced=f"{info['unbalanced']:.2g}")
+        elif event == "snapshot":
+            s = info["snapshot"]
+            rate = info["increments"] / (time.perf_counter() - self.t0)
+            self.info.update(bonds=s["n_bond"], k0=f"{s['k0']:.3f}", xi=f"{s['xi']:.3f}",
+                             rate=f"{rate * 60:.1f} snap/min")
+        elif event in ("prepared", "sample", "resume", "complete"):
+            self.bar.write(f"{event}: " + ", ".join(f"{k}={v}" for k, v in info.items()
+                                                    if k != "record"))
+        self.bar.set_postfix(self.info, refresh=False)
+
+    def close(self):
+        self.bar.close()
+
+
+def _case_from_args(args):
+    from .params import make_case
+
+    overrides = dict(grains=args.grains, model=args.model, seed=args.seed)
+    for item in args.set or []:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got '{item}'")
+        key, text = item.split("=", 1)
+        overrides[key.strip()] = _value(text.strip())
+    return make_case(args.cementation, args.pressure, args.k0, preset=args.preset, **overrides)
+
+
+def _run(args, params=None):
+    import numba
+
+    from .experiment import case_name, run_case
+
+    params = params or _case_from_args(args)
+    if args.threads:
+        numba.set_num_threads(args.threads)
+    bar = Progress(not args.quiet)
+    try:
+        ds = run_case(params, args.out, prepare_only=args.prepare_only,
+                      from_sample=args.from_sample, vtk_every=args.vtk_every, progress=bar)
+    finally:
+        bar.close()
+    if ds is None:
+        print(f"prepared sample written in {args.out}")
+        return None
+    path = f"{args.out.rstrip('/')}/{case_name(params)}.nc"
+    print(summary(ds))
+    print(f"\nresults: {path}\nopen them with:  python -c \"import xarray as xr; "
+          f"ds = xr.open_dataset('{path}'); print(ds)\"")
+    return path
+
+
+def summary(ds) -> str:
+    """A readable summary of one result Dataset."""
+    a = ds.attrs
+    k0 = ds["k0"].values
+    lines = [f"case: {a.get('cementation')} at {a.get('pressure', float('nan')):g} Pa, "
+             f"k0_init {a.get('k0_init')}, model {a.get('model')}, {a.get('grains')} grains, "
+             f"seed {a.get('seed')}, preset {a.get('preset')} (debond {a.get('debond_version')})",
+             f"status: {a.get('status', '?')}, {ds.sizes['step']} snapshots, "
+             f"{int(ds['iterations'].values[-1])} DEM steps, "
+             f"{float(ds['wall_time'].values[-1]):.1f} s in dissolution",
+             f"bonds: {a.get('prep_n_bond_cementation')} made at cementation (f), "
+             f"{a.get('prep_n_bond_after_g')} after g, {a.get('prep_n_bond_after_h')} after h; "
+             f"{int(ds['n_bond'].values[-1])} left",
+             f"k0: {k0[0]:.4f} at xi = {float(ds['xi'].values[0]):.3f} -> {k0[-1]:.4f} at "
+             f"xi = {float(ds['xi'].values[-1]):.3f} (min {np.nanmin(k0):.4f}, "
+             f"max {np.nanmax(k0):.4f})",
+             f"broken during dissolution: {int(ds['n_broken_dissolution'].values[-1])} "
+             f"dissolved, {int(ds['n_broken_tension'].values[-1])} in tension, "
+             f"{int(ds['n_broken_shear'].values[-1])} in shear",
+             f"coordination {float(ds['coordination'].values[0]):.3f} -> "
+             f"{float(ds['coordination'].values[-1]):.3f}, porosity "
+             f"{float(ds['porosity'].values[0]):.4f} -> {float(ds['porosity'].values[-1]):.4f}"]
+    return "\n".join(lines)
+
+
+def _info(args):
+    import xarray as xr
+
+    try:
+        ds = xr.open_dataset(args.file)
+    except (OSError, ValueError) as exc:
+        raise StateError(f"cannot read '{args.file}': {exc}") from exc
+    print(summary(ds))
+    print("\nvariables: " + ", ".join(f"{n} [{ds[n].attrs.get('units', '?')}]"
+                                     for n in ds.data_vars))
+
+
+def _demo(args):
+    from .params import make_case
+
+    params = make_case(DEMO["cementation"], DEMO["pressure"], DEMO["k0_init"],
+                       grains=DEMO["grains"], model=DEMO["model"])
+    print(f"debond demo: {DEMO['cementation']} at {DEMO['pressure']:g} Pa, k0_init "
+          f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model")
+    _run(args, params)
+
+
+def parser():
+    ap = argparse.ArgumentParser(prog="debond", description="DEM of a cemented granular "
+                                 "sample whose bonds dissolve in an oedometer: k0(xi).")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def common(p):
+        p.add_argument("--out", default="results", help="output folder (default results/)")
+        p.add_argument("--threads", type=int, default=None, help="worker threads")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--prepare-only", action="store_true",
+                       help="stop after step h and write the prepared sample")
+        p.add_argument("--from-sample", default=None, help="start from this prepared sample")
+        p.add_argument("--vtk-every", type=int, default=None,
+                       help="write grains and bonds as VTK every N snapshots")
+
+    run = sub.add_parser("run", help="run one case")
+    run.add_argument("--cementation", required=True,
+                     help="untreated, 2T, 2MB, 11BB, 13BT or 13MB")
+    run.add_argument("--pressure", type=float, required=True, help="P_confinement [Pa]")
+    run.add_argument("--k0", type=float, required=True, help="initial k0 of step h [-]")
+    run.add_argument("--grains", type=int, default=3000)
+    run.add_argument("--model", default="global", help="global, local or constant")
+    run.add_argument("--preset", default="paper", help="paper, script or fast")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--set", action="append", metavar="NAME=VALUE",
+                     help="override any parameter (e.g. --set young_override=1e9)")
+    common(run)
+    demo = sub.add_parser("demo", help=f"a small default case ({DEMO['grains']} grains)")
+    common(demo)
+    info = sub.add_parser("info", help="summarise a result file")
+    info.add_argument("file")
+    return ap
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        {"run": _run, "demo": _demo, "info": _info}[args.command](args)
+    except (ParameterError, StateError, OutputError, InstabilityError) as exc:
+        print(f"debond: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ndebond: interrupted; run the same command again to resume from the last "
+              "snapshot", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""Dissolution loop, MODEL.md §6: bonds shrink by dA until none is left, at equilibrium each time.
+
+Per increment::
+
+    dA = dA_schedule(xi)                     # 0.02 e^m_log um^2, 0.05 once 95 % are broken
+    A_b -= dA for every intact bond;  A_b <= 0 -> broken (chemical), A_b = 0
+    moduli from the stiffness model          # Oedometer.update_moduli
+    DEM to equilibrium, >= min_checks checks # top servo on, lateral wall fixed
+    snapshot of the trackers                 # trackers.snapshot
+
+:class:`Dissolution` holds the loop's progress (what a checkpoint must restore) and runs one
+increment at a time, so the caller can write each snapshot and checkpoint before the next.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .oedometer import Oedometer
+from .state import BROKEN_CHEMICAL, INTACT
+from .trackers import bond_counts, snapshot
+
+
+@dataclass
+class Dissolution:
+    """Progress of the loop: n_bond0 (intact bonds after h), broken_before (bond counts
+    then), box0 (3,) [m] box extents then, dissolved_surface [m^2] sum of dA so far,
+    increments done, wall_time [s] spent in the loop."""
+
+    n_bond0: int
+    broken_before: dict
+    box0: list
+    dissolved_surface: float = 0.0
+    increments: int = 0
+    wall_time: float = 0.0
+
+    @classmethod
+    def start(cls, oedo: Oedometer) -> "Dissolution":
+        sim = oedo.sim
+        return cls(n_bond0=sim.bonds.count(INTACT), broken_before=bond_counts(sim.bonds),
+                   box0=sim.walls.extent().tolist())
+
+    def as_meta(self) -> dict:
+        return asdict(self)
+
+    def snapshot(self, oedo: Oedometer) -> dict:
+        """Trackers of the current state (MODEL.md §7)."""
+        return snapshot(oedo.sim, n_bond0=self.n_bond0, broken_before=self.broken_before,
+                        dissolved_surface=self.dissolved_surface, box0=np.array(self.box0),
+                        wall_time=self.wall_time, ks_ratio=oedo.params.ks_ratio)
+
+    def done(self, oedo: Oedometer) -> bool:
+        return oedo.sim.bonds.count(INTACT) == 0 or self.increments >= oedo.params.max_snapshots
+
+    def increment(self, oedo: Oedometer, progress=None) -> dict:
+        """One dissolution increment to equilibrium; returns its snapshot."""
+        t0 = time.perf_counter()
+        sim, p = oedo.sim, oedo.params
+        b = sim.bonds
+        xi = 1.0 - b.count(INTACT) / self.n_bond0 if self.n_bond0 else 1.0
+        da = p.dA_schedule(xi)
+        intact = np.flatnonzero(b.mode == INTACT)
+        b.area[intact] -= da
+        gone = intact[b.area[intact] <= 0.0]
+        if len(gone):
+            sim.break_bonds(gone, BROKEN_CHEMICAL)
+        self.dissolved_surface += da
+        oedo.update_moduli()
+        oedo.equilibrate(f"dissolution {self.increments + 1}", min_checks=p.min_checks,
+                         progress=progress)
+        self.increments += 1
+        self.wall_time += time.perf_counter() - t0
+        return self.snapshot(oedo)

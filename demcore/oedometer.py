@@ -1,0 +1,153 @@
+"""The oedometer, MODEL.md §2, §4, §6: servo walls, the time step, contact moduli, equilibrium.
+
+:class:`Oedometer` wraps a :class:`~demcore.engine.Simulation` with the case parameters and
+owns what the preparation (steps a-h) and the dissolution loop share:
+
+- the stress servo of the top wall (``maxZ``) and the lateral wall (``maxX``), MODEL.md §2;
+- the stiffness model of §6 (``global``, ``local``, ``constant``), applied to every contact
+  and wall every ``stiffness_interval`` steps once the sample is cemented;
+- the time step ``dt = dt_factor min(R) / sqrt(E_max / rho)`` (YADE's PWaveTimeStep with
+  the stiffest modulus present), recomputed whenever the moduli change;
+- :meth:`Oedometer.equilibrate`, the DEM steady state of §4: unbalanced force below
+  ``tol_unbalanced`` and every servo wall within ``tol_pressure`` of its target, checked every
+  ``check_interval`` steps.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .errors import StateError
+from .params import CaseParams
+from .state import INTACT
+from .trackers import LATERAL, TOP, unbalanced_force
+
+#: equilibrium checks after which a phase that has not converged is stopped with a diagnosis
+MAX_CHECKS = 5000
+
+
+class Oedometer:
+    """A sample in the oedometer: the simulation, its parameters and the moduli in force.
+
+    Attributes: ``sim``; ``params`` (:class:`CaseParams`); ``cemented`` (the stiffness model
+    is on: after step f); ``n_bond_f`` bonds made at f; ``a_ref`` [m^2] the mean A_b over all
+    sphere-sphere contacts at f (local model); ``phase_log`` a list of per-phase records.
+    """
+
+    def __init__(self, sim, params: CaseParams):
+        self.sim, self.params = sim, params
+        self.cemented = False
+        self.n_bond_f = 0
+        self.a_ref = 0.0
+        self.phase_log = []
+
+    # --- servo ------------------------------------------------------------------------------
+    def servo(self, wall: int, stress: float | None):
+        """Drive wall ``TOP`` or ``LATERAL`` to ``stress`` [Pa]; None fixes it where it is."""
+        w = self.sim.walls
+        w.servo[wall] = stress is not None
+        w.target[wall] = 0.0 if stress is None else float(stress)
+        if stress is None:
+            w.vel[wall] = 0.0
+        self._set_vmax()
+
+    def _set_vmax(self):
+        """v_max = factor * R_mean / dt [m/s] (MODEL.md §2), following the time step."""
+        p, w = self.params, self.sim.walls
+        w.vmax[TOP] = p.vmax_top * p.r_mean / self.sim.dt
+        w.vmax[LATERAL] = p.vmax_lateral * p.r_mean / self.sim.dt
+
+    # --- moduli and time step ---------------------------------------------------------------
+    def moduli(self):
+        """(Em of each sphere-sphere pair (M,), Em of new contacts, Em of the walls) [Pa].
+
+        global: Em = (E_cem - E_u)(1 - xi_f) + E_u, xi_f over the bonds made at f;
+        local: Em = (E_cem - E_u) A_b / A_ref + E_u per contact (E_u once unbonded; new
+        contacts are unbonded), walls at the mean contact modulus;
+        constant: E_cem. Before cementation every modulus is E_cem.
+        """
+        p, sim = self.params, self.sim
+        e_cem, e_u = p.young_cemented, p.young_untreated
+        if not self.cemented or p.model == "constant":
+            return np.full(sim.pairs.m, e_cem), e_cem, e_cem
+        if p.model == "global":
+            xi_f = 1.0 - sim.bonds.count(INTACT) / self.n_bond_f if self.n_bond_f else 1.0
+            e = (e_cem - e_u) * (1.0 - xi_f) + e_u
+            return np.full(sim.pairs.m, e), e, e
+        bond = sim.pairs.bond
+        area = np.where(bond >= 0, sim.bonds.area[np.maximum(bond, 0)], 0.0)
+        e = (e_cem - e_u) * area / self.a_ref + e_u if self.a_ref > 0 else np.full(len(bond), e_u)
+        on = sim.pairs.active != 0
+        return e, e_u, float(e[on].mean()) if on.any() else e_u
+
+    def update_moduli(self):
+        """Apply the stiffness model to every contact and wall, then the time step."""
+        sim, p = self.sim, self.params
+        pairs_e, new_e, wall_e = self.moduli()
+        sim.material.young = new_e
+        sim.walls.young[:] = p.wall_young if p.wall_young is not None else wall_e
+        sim.set_moduli(pairs_e, young_walls=wall_e, shear_form=p.shear_form)
+        on = sim.pairs.active != 0
+        e_max = max(new_e, wall_e, float(pairs_e[on].max()) if on.any() else 0.0)
+        self.set_timestep(e_max)
+
+    def set_timestep(self, young: float):
+        """dt = dt_factor min(R) / sqrt(E / rho) [s] for the stiffest modulus E [Pa]."""
+        g = self.sim.grains
+        rho = self.params.density
+        self.sim.dt = self.params.dt_factor * float(g.radius.min()) / math.sqrt(young / rho)
+        self._set_vmax()
+
+    # --- equilibrium -----------------------------------------------------------------------
+    def is_balanced(self, tol_unbalanced: float) -> tuple[bool, float]:
+        """(in equilibrium, unbalanced force): unbalanced below tolerance and every servo wall
+        within tol_pressure of its target."""
+        w = self.sim.walls
+        unb = unbalanced_force(self.sim)
+        ok = unb < tol_unbalanced
+        for wall in (TOP, LATERAL):
+            if w.servo[wall]:
+                ok &= abs(w.stress(wall) / w.target[wall] - 1.0) < self.params.tol_pressure
+        return bool(ok), unb
+
+    def equilibrate(self, phase: str, *, min_checks: int = 1, tol_unbalanced=None,
+                    progress=None) -> dict:
+        """Run until the DEM steady state (at least ``min_checks`` checks); return the record
+        of the phase (steps, wall time, last unbalanced force, stresses)."""
+        p, sim = self.params, self.sim
+        tol = p.tol_unbalanced if tol_unbalanced is None else tol_unbalanced
+        start, t0 = sim.step, time.perf_counter()
+        for check in range(1, MAX_CHECKS + 1):
+            self.advance(p.check_interval)
+            ok, unb = self.is_balanced(tol)
+            if progress is not None:
+                progress(phase, check, unb)
+            if ok and check >= min_checks:
+                break
+        else:
+            sx, sz = sim.walls.stress(LATERAL), sim.walls.stress(TOP)
+            raise StateError(
+                f"phase '{phase}' found no equilibrium in {MAX_CHECKS} checks "
+                f"({sim.step - start} steps): unbalanced force {unb:.3g} (tolerance {tol:g}), "
+                f"sigma_z = {sz:.4g} Pa, sigma_x = {sx:.4g} Pa; targets "
+                f"{sim.walls.target[TOP]:.4g} / {sim.walls.target[LATERAL]:.4g} Pa")
+        rec = dict(phase=phase, steps=sim.step - start, wall_time=time.perf_counter() - t0,
+                   unbalanced=unb, sigma_z=sim.walls.stress(TOP),
+                   sigma_x=sim.walls.stress(LATERAL))
+        self.phase_log.append(rec)
+        return rec
+
+    def advance(self, nsteps: int):
+        """Run nsteps, refreshing the moduli every ``stiffness_interval`` steps once cemented."""
+        if not self.cemented or self.params.model == "constant":
+            self.sim.run(nsteps)
+            return
+        every = self.params.stiffness_interval
+        done = 0
+        while done < nsteps:
+            k = min(every, nsteps - done)
+            self.sim.run(k)
+            self.update_moduli()
+            done += k

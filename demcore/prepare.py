@@ -1,0 +1,160 @@
+"""Sample preparation, MODEL.md §5 steps a-h, on the oedometer of :mod:`demcore.oedometer`.
+
+a. box of edge ``box_edge`` with six frictionless walls;
+b. grains at random positions with radii R/n_ic, friction mu_ic, no moments, damping
+   ``damping_ic``, no gravity;
+c. every ``growth_interval`` steps, if the unbalanced force is below ``growth_unbalanced``, radii
+   grow to k/n_ic of their final value (k = 1..n_ic; mass ~ R^3, inertia ~ R^5, contact
+   stiffnesses kept as YADE's ``growParticle``); dt follows min(R); contacts are detected as
+   they appear (YADE misses them until something moves, YADE_SPEC §8.2);
+d. gravity on, top servo to P_cementation, other walls fixed, equilibrium;
+e. friction mu, alpha_b, alpha_t on: contacts reset, velocities zeroed, damping ``damping``;
+   servo to P_cementation again, equilibrium;
+f. cementation: each sphere-sphere contact bonded with probability p_c, A_b lognormal;
+   the stiffness model of §6 is on from here;
+g. top servo to P_confinement, equilibrium (bonds may break);
+h. lateral servo to k0_init P_confinement with the top servo on; at equilibrium the lateral
+   wall is fixed.
+
+:func:`prepare` returns the :class:`~demcore.oedometer.Oedometer` after h and the preparation
+record (bond counts after f, g, h; A_ref; porosity, coordination, steps and wall time of each
+phase).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .engine import Material, Simulation
+from .oedometer import Oedometer
+from .params import CaseParams
+from .state import INTACT, Grains, Walls
+from .trackers import LATERAL, TOP, coordination, porosity, unbalanced_force
+
+
+def initial_sample(params: CaseParams, rng) -> Oedometer:
+    """Steps a-b: the box, the grains at radius R/n_ic, the preparation material."""
+    p = params
+    edge = p.box_edge
+    lo, hi = p.radius_range
+    radius = rng.uniform(lo, hi, p.grains)
+    margin = hi / p.n_ic
+    pos = rng.uniform(margin, edge - margin, (p.grains, 3))
+    grains = Grains.from_positions(pos, radius / p.n_ic, p.density)
+    young = p.young_cemented
+    walls = Walls.box(np.zeros(3), np.full(3, edge), young=p.wall_young or young,
+                      ks_ratio=p.ks_ratio)
+    material = Material(young=young, ks_ratio=p.ks_ratio, alpha_r=0.0, alpha_t=0.0,
+                        tan_phi=p.mu_ic, sigma_n=p.sigma_n, sigma_s=p.sigma_s)
+    sim = Simulation(grains, walls, material, 1.0, damping=p.damping_ic, kp=p.servo_kp,
+                     skin=p.skin)
+    oedo = Oedometer(sim, p)
+    oedo.set_timestep(young)
+    return oedo
+
+
+def grow(oedo: Oedometer, progress=None) -> dict:
+    """Step c: radius expansion in n_ic rounds (each when the unbalanced force allows)."""
+    p, sim = oedo.params, oedo.sim
+    g = sim.grains
+    start, t0 = sim.step, time.perf_counter()
+    k = 1
+    while k < p.n_ic:
+        sim.run(p.growth_interval)
+        unb = unbalanced_force(sim)
+        if unb < p.growth_unbalanced:
+            f = (k + 1) / k
+            g.radius *= f
+            g.mass *= f**3
+            g.inertia *= f**5
+            k += 1
+            oedo.set_timestep(p.young_cemented)
+        if progress is not None:
+            progress("c growth", k, unb)
+    return dict(phase="c", steps=sim.step - start, wall_time=time.perf_counter() - t0,
+                unbalanced=unbalanced_force(sim))
+
+
+def _state(oedo) -> dict:
+    sim = oedo.sim
+    return dict(porosity=porosity(sim), coordination=coordination(sim),
+                n_bond=sim.bonds.count(INTACT), sigma_z=sim.walls.stress(TOP),
+                sigma_x=sim.walls.stress(LATERAL), step=sim.step)
+
+
+def cement(oedo: Oedometer, rng) -> int:
+    """Step f: bond each sphere-sphere contact with probability p_c (A_b lognormal); switch
+    the stiffness model on. Returns the number of bonds made."""
+    p, sim = oedo.params, oedo.sim
+    active = np.flatnonzero(sim.pairs.active)
+    chosen = active[rng.random(len(active)) < p.p_c]
+    areas = p.sample_bond_areas(rng, len(chosen))
+    sim.make_bonds(chosen, areas)
+    oedo.n_bond_f = len(chosen)
+    oedo.a_ref = float(areas.sum() / len(active)) if len(active) else 0.0
+    oedo.cemented = True
+    oedo.update_moduli()
+    return len(chosen)
+
+
+def prepare(params: CaseParams, progress=None) -> tuple[Oedometer, dict]:
+    """Steps a-h; returns the oedometer with the lateral wall fixed and the record."""
+    p = params
+    rng = np.random.default_rng(p.seed)
+    t0 = time.perf_counter()
+    oedo = initial_sample(p, rng)
+    sim = oedo.sim
+    record = {}
+    phases = [grow(oedo, progress)]
+    record["after_c"] = _state(oedo)
+    # d: gravity, top servo to P_cementation
+    sim.gravity[:] = (0.0, 0.0, -p.gravity)
+    oedo.servo(TOP, p.p_cementation)
+    phases.append(oedo.equilibrate("d", progress=progress))
+    record["after_d"] = _state(oedo)
+    # e: friction and moments on, contacts reset, at rest, no damping
+    sim.material = Material(young=p.young_cemented, ks_ratio=p.ks_ratio, alpha_r=p.alpha_b,
+                            alpha_t=p.alpha_t, tan_phi=p.mu, sigma_n=p.sigma_n,
+                            sigma_s=p.sigma_s)
+    sim.pairs.active[:] = 0
+    sim.wall_contacts.active[:] = 0
+    sim.grains.vel[:] = 0.0
+    sim.grains.angvel[:] = 0.0
+    sim.damping = p.damping
+    phases.append(oedo.equilibrate("e", progress=progress))
+    record["after_e"] = _state(oedo)
+    # f: cementation
+    record["n_bond_cementation"] = cement(oedo, rng)
+    record["a_ref"] = oedo.a_ref
+    record["after_f"] = _state(oedo)
+    # g: confinement
+    oedo.servo(TOP, p.pressure)
+    phases.append(oedo.equilibrate("g", progress=progress))
+    record["after_g"] = _state(oedo)
+    # h: lateral wall to k0_init P_confinement, then fixed
+    oedo.servo(LATERAL, p.k0_init * p.pressure)
+    phases.append(oedo.equilibrate("h", progress=progress))
+    oedo.servo(LATERAL, None)
+    record["after_h"] = _state(oedo)
+    record["n_bond_after_g"] = record["after_g"]["n_bond"]
+    record["n_bond_after_h"] = record["after_h"]["n_bond"]
+    record["phases"] = phases
+    record["wall_time"] = time.perf_counter() - t0
+    return oedo, record
+
+
+def flat_record(record: dict) -> dict:
+    """The preparation record as flat netCDF attributes (str/int/float)."""
+    flat = {}
+    for key, value in record.items():
+        if key == "phases":
+            for ph in value:
+                for k, v in ph.items():
+                    if k != "phase":
+                        flat[f"phase_{ph['phase']}_{k}"] = v
+        elif isinstance(value, dict):
+            flat.update({f"{key}_{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    return flat

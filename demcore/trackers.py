@@ -1,0 +1,101 @@
+"""Trackers, MODEL.md §7: what is measured on the sample, at equilibrium checks and snapshots.
+
+Walls are named by index (``state.WALL_NAMES``): the top wall is ``maxZ`` (5), the moving
+lateral wall ``maxX`` (1).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import fabric
+from .state import BROKEN_CHEMICAL, BROKEN_SHEAR, BROKEN_TENSION, INTACT
+
+TOP, LATERAL = 5, 1
+
+
+def unbalanced_force(sim) -> float:
+    """YADE's ``unbalancedForce``: mean |F_i + m_i g| over grains over the mean contact force
+    |F_n n + F_s| over real contacts, wall contacts included [-]. 0 without contacts (nothing
+    is out of balance when nothing touches; YADE returns NaN there)."""
+    g, p, c = sim.grains, sim.pairs, sim.wall_contacts
+    net = np.linalg.norm(g.force + g.mass[:, None] * sim.gravity, axis=1).mean()
+    on = p.active != 0
+    fp = np.linalg.norm(p.fn[on, None] * p.normal[on] + p.fs[on], axis=1)
+    won = c.active != 0
+    fn_w = c.fn[won]
+    fw = np.sqrt(fn_w**2 + np.einsum("ij,ij->i", c.fs[won], c.fs[won]))
+    n = len(fp) + len(fw)
+    if n == 0:
+        return 0.0
+    mean = (fp.sum() + fw.sum()) / n
+    return float(net / mean) if mean > 0 else float("inf")
+
+
+def wall_stresses(sim) -> tuple[float, float]:
+    """(sigma_x, sigma_z) [Pa], compression positive: F_x(lateral) / (Z_top Dy) and
+    F_z(top) / (X_lat Dy), with the box extents between opposite walls."""
+    w = sim.walls
+    return w.stress(LATERAL), w.stress(TOP)
+
+
+def coordination(sim) -> float:
+    """Sphere-sphere contacts per grain, 2 n_contact / N [-] (walls not counted)."""
+    return 2.0 * int(np.count_nonzero(sim.pairs.active)) / sim.grains.n
+
+
+def porosity(sim) -> float:
+    """1 - V_grains / V_box [-] with the box between the walls (overlaps not subtracted)."""
+    g = sim.grains
+    return 1.0 - float(np.sum(4.0 / 3.0 * np.pi * g.radius**3)) / float(np.prod(sim.walls.extent()))
+
+
+def bond_counts(bonds) -> dict:
+    """Counts of intact bonds and of bonds broken by each mode (cumulative)."""
+    return dict(n_bond=bonds.count(INTACT), n_broken_tension=bonds.count(BROKEN_TENSION),
+                n_broken_shear=bonds.count(BROKEN_SHEAR),
+                n_broken_dissolution=bonds.count(BROKEN_CHEMICAL))
+
+
+def contact_young(sim, ks_ratio) -> np.ndarray:
+    """Contact moduli Em [Pa] of the real sphere-sphere contacts, from kn = 2 Em R1R2/(R1+R2)."""
+    p, r = sim.pairs, sim.grains.radius
+    on = p.active != 0
+    r1, r2 = r[p.i[on]], r[p.j[on]]
+    return p.kn[on] * (r1 + r2) / (2.0 * r1 * r2)
+
+
+def snapshot(sim, *, n_bond0: int, broken_before: dict, dissolved_surface: float,
+             box0: np.ndarray, wall_time: float, ks_ratio: float) -> dict:
+    """The per-snapshot variables of ``io.VARIABLES`` for the current (equilibrated) state.
+
+    n_bond0: bonds at the start of dissolution (after h); broken_before: the bond counts then
+    (so the broken counts are those of the dissolution phase); box0 (3,) [m]: the box extents
+    then (strains are compression positive relative to it).
+    """
+    p, w = sim.pairs, sim.walls
+    counts = bond_counts(sim.bonds)
+    sx, sz = wall_stresses(sim)
+    on = p.active != 0
+    force = np.linalg.norm(p.fn[on, None] * p.normal[on] + p.fs[on], axis=1)
+    young = contact_young(sim, ks_ratio)
+    ext = w.extent()
+    tension = counts["n_broken_tension"] - broken_before["n_broken_tension"]
+    shear = counts["n_broken_shear"] - broken_before["n_broken_shear"]
+    snap = dict(
+        k0=sx / sz, sigma_x=sx, sigma_z=sz,
+        xi=1.0 - counts["n_bond"] / n_bond0 if n_bond0 else 1.0,
+        n_bond=counts["n_bond"],
+        n_broken_dissolution=counts["n_broken_dissolution"]
+        - broken_before["n_broken_dissolution"],
+        n_broken_loading=tension + shear, n_broken_tension=tension, n_broken_shear=shear,
+        dissolved_surface=dissolved_surface,
+        young_mean=float(young.mean()) if len(young) else float("nan"),
+        n_contact=int(on.sum()), coordination=coordination(sim),
+        mean_force=float(force.mean()) if len(force) else 0.0,
+        porosity=porosity(sim),
+        strain_x=float(1.0 - ext[0] / box0[0]), strain_z=float(1.0 - ext[2] / box0[2]),
+        x_lat=float(w.coord[LATERAL]), z_top=float(w.coord[TOP]),
+        iterations=sim.step, dt=sim.dt, wall_time=wall_time, unbalanced=unbalanced_force(sim),
+    )
+    snap.update(fabric.fabric_summary(p.normal[on], p.fn[on]))
+    return snap
