@@ -16,7 +16,6 @@ import sys
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,9 +26,9 @@ from validation.yade_crosscheck import load_fixture, simulation_from_state  # no
 
 def engine_rate(path, threads, steps):
     """(steps/s, final positions) of the engine on `threads` threads."""
-    numba.set_num_threads(threads)
     meta, states = load_fixture(path)
     sim = simulation_from_state(meta, states[min(states)])
+    sim.threads = threads
     sim.run(20)  # compile / warm up
     t = time.perf_counter()
     sim.run(steps)

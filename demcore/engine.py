@@ -51,7 +51,10 @@ def make_stepper(features: Features):
     """Step kernel ``run(nsteps, step0, ...) -> (steps done, status)`` for these features."""
     MOMENTS, BONDS, GRAVITY, DAMPING, SERVO = (bool(f) for f in features)
 
-    @njit
+    # Not cached on disk: a cached caller of cached parallel kernels can crash when loaded
+    # in a later process (numba issues #8578, #10128; reproduced here with numba 0.68.1).
+    # Compiling this small loop costs about a second; the kernels it calls stay cached.
+    @njit(cache=False)
     def run(nsteps, step0, dt, material, gravity, damping, kp, max_move, grains, pair_arrays,
             bond_arrays, wall_arrays, wcontact_arrays, work, counts):
         young, ks_ratio, alpha_r, alpha_t, tan_phi_new, sigma_n, sigma_s = material
@@ -86,7 +89,7 @@ def make_stepper(features: Features):
                          MOMENTS)
             if bad > 0:
                 return s + 1, NONFINITE
-            if max_displacement(pos, pos_ref) > max_move:
+            if max_displacement(pos, pos_ref) >= max_move:
                 return s + 1, REBUILD
         return nsteps, 0
 
@@ -121,7 +124,8 @@ class Simulation:
 
     dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] servo gain;
     skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
-    below 2000 grains, where a parallel launch costs more than it saves, else all cores). Counters ``n_created``,
+    below 2000 grains, where a parallel launch costs more than it saves, else numba's
+    current thread count, which ``debond --threads`` sets). Counters ``n_created``,
     ``n_broken_tension``, ``n_broken_shear`` accumulate over the run.
     """
 
@@ -137,7 +141,7 @@ class Simulation:
         self.bonds = bonds if bonds is not None else Bonds.empty()
         self.wall_contacts = wall_contacts or WallContacts.empty(grains.n)
         self.step = int(step)
-        self.threads = int(threads or (1 if grains.n < 2000 else numba.config.NUMBA_NUM_THREADS))
+        self.threads = int(threads or (1 if grains.n < 2000 else numba.get_num_threads()))
         self.counts = np.zeros(4, np.int64)
         self.pairs = pairs if pairs is not None else Pairs.empty()
         self._rebuild()

@@ -3,12 +3,34 @@
 ``fastmath=False`` keeps round-off identical to a plain IEEE evaluation, which the
 YADE state-for-state check and bitwise reproducibility rely on.
 """
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
 # Parallel loops run on OpenMP where it exists. With TBB (which numba picks first when a
 # system libtbb is present) the cost of each parallel launch from our non-parallel step loop
 # grew without bound here: 7 ms -> 2.3 s per 1000 steps of a 156-grain gas within 5000 steps.
 numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
+
+
+def _cache_dir() -> str:
+    """Numba's cache folder, keyed by a digest of every demcore source file.
+
+    Numba invalidates a cached kernel only when its own file changes, not when a kernel it
+    calls does (an edited contact law would run stale inside the cached step loop). Keying
+    the folder on all sources makes any edit start a fresh cache. NUMBA_CACHE_DIR wins.
+    """
+    digest = hashlib.sha1()
+    for src in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(src.read_bytes())
+    base = os.environ.get("XDG_CACHE_HOME", os.path.join(os.path.expanduser("~"), ".cache"))
+    return os.path.join(base, "debond", "numba", digest.hexdigest()[:12])
+
+
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    numba.config.CACHE_DIR = _cache_dir()
 
 JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 

@@ -1,7 +1,7 @@
 """Neighbour search: a cell list builds the Verlet list of sphere-sphere candidate pairs.
 
-A pair (i < j) is a candidate when :math:`|x_i - x_j| < R_i + R_j + s` with the skin ``s``
-[m]. The list stays valid while no grain has moved more than ``s/2`` (minus the largest
+A pair (i < j) is a candidate when :math:`|x_i - x_j| \le R_i + R_j + s` with the skin ``s``
+[m]. The list stays valid while every grain has moved less than ``s/2`` (minus the largest
 radius growth) since it was built; the engine then rebuilds it. Contact history moves with
 the pairs from the old table to the new one (:func:`rebuild`), and a real contact is kept even
 if its grains drifted beyond the cut-off (a bonded pair pulled apart).
@@ -23,7 +23,9 @@ def _cell_pairs(pos, radius, skin, fill, out_i, out_j):
     for c in range(3):
         lo[c] = pos[:, c].min()
         hi[c] = pos[:, c].max()
-    size = 2.0 * radius.max() + skin
+    # cells no smaller than the cut-off, nor than the mean spacing (bounds the cell count)
+    volume = max((hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]), 1e-300)
+    size = max(2.0 * radius.max() + skin, (volume / n) ** (1.0 / 3.0))
     dims = np.empty(3, np.int64)
     for c in range(3):
         dims[c] = max(1, min(int((hi[c] - lo[c]) / size) + 1, 256))
@@ -58,7 +60,7 @@ def _cell_pairs(pos, radius, skin, fill, out_i, out_j):
                         cut = radius[i] + radius[j] + skin
                         d2 = ((pos[i, 0] - pos[j, 0]) ** 2 + (pos[i, 1] - pos[j, 1]) ** 2
                               + (pos[i, 2] - pos[j, 2]) ** 2)
-                        if d2 < cut * cut:
+                        if d2 <= cut * cut:
                             if fill:
                                 out_i[m] = i
                                 out_j[m] = j
@@ -67,7 +69,9 @@ def _cell_pairs(pos, radius, skin, fill, out_i, out_j):
 
 
 def candidate_pairs(pos, radius, skin):
-    """Sorted candidate pairs (i, j), i < j, closer than R_i + R_j + skin [m]."""
+    """Sorted candidate pairs (i, j), i < j, not farther than R_i + R_j + skin [m]."""
+    if len(radius) < 2:
+        return np.empty(0, np.int32), np.empty(0, np.int32)
     dummy = np.empty(0, np.int32)
     m = _cell_pairs(pos, radius, skin, False, dummy, dummy)
     i = np.empty(m, np.int32)
@@ -86,6 +90,10 @@ def rebuild(pairs: Pairs, pos, radius, skin) -> Pairs:
     n = len(radius)
     i, j = candidate_pairs(pos, radius, skin)
     old_key = pairs.i.astype(np.int64) * n + pairs.j
+    if np.any(np.diff(old_key) <= 0):  # a table given by hand: sort it by (i, j)
+        order = np.argsort(old_key, kind="stable")
+        pairs = Pairs(*(getattr(pairs, f.name)[order] for f in dataclasses.fields(Pairs)))
+        old_key = old_key[order]
     keep = old_key[pairs.active != 0]
     key = np.union1d(i.astype(np.int64) * n + j, keep)
     new = Pairs.empty(len(key))
