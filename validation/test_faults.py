@@ -1,0 +1,99 @@
+"""Faults and bad input at the door (the brief: clear errors, nothing lost when a run is cut).
+
+- Bad input given to ``debond run`` is refused before any computation, with exit status 2
+  and a message that names the parameter and its allowed range.
+- A case killed with SIGKILL during dissolution resumes when the same command is run again
+  and ends with exactly the result of an uninterrupted run (one thread, same seed).
+"""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+BASE = ["--cementation", "13MB", "--pressure", "1e6", "--k0", "0.7"]
+TINY = ["--grains", "80", "--set", "damping=0.2", "--set", "servo_kp=1e-8",
+        "--set", "dA_early=0.3", "--set", "dA_late=0.6", "--set", "min_checks=1",
+        "--threads", "1", "--quiet"]
+
+
+def debond(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "demcore.cli", *args], capture_output=True,
+                          text=True, timeout=kw.pop("timeout", 60), **kw)
+
+
+BAD = [
+    (["--cementation", "13MC", "--pressure", "1e6", "--k0", "0.7"], ["cementation", "13MB"]),
+    (["--cementation", "13MB", "--pressure=-1e6", "--k0", "0.7"], ["pressure", "-1000000", "0 < pressure"]),
+    (["--cementation", "13MB", "--pressure", "1e6", "--k0", "0"], ["k0_init", "0"]),
+    (["--cementation", "13MB", "--pressure", "1e6", "--k0=-0.5"], ["k0_init"]),
+    (BASE + ["--set", "p_c_override=1.5"], ["p_c_override", "1.5", "1"]),
+    (BASE + ["--set", "dt_factor=1.5"], ["dt_factor", "unstable"]),
+    (BASE + ["--model", "glob"], ["model", "global"]),
+    (BASE + ["--preset", "fastest"], ["preset", "fast"]),
+    (BASE + ["--grains", "3"], ["grains", "10"]),
+    (BASE + ["--set", "presure=1e6"], ["presure", "pressure"]),
+    (BASE + ["--set", "damping=1.5"], ["damping"]),
+    (BASE + ["--out", "/proc/debond-cannot-write"], ["/proc/debond-cannot-write"]),
+]
+
+
+@pytest.mark.parametrize("args, words", BAD, ids=[" ".join(a[-2:]) for a, _ in BAD])
+def test_bad_input_refused_at_the_door(args, words, tmp_path):
+    """Each bad value is refused at once (no preparation started: no file written, well
+    under the time of one DEM phase) with exit status 2 and the parameter named."""
+    out = [] if "--out" in args else ["--out", str(tmp_path)]
+    t = time.perf_counter()
+    res = debond("run", *args, *out, "--quiet")
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert time.perf_counter() - t < 30
+    for word in words:
+        assert word in res.stderr, (word, res.stderr)
+    assert not list(tmp_path.glob("*.npz")) and not list(tmp_path.glob("*.nc"))
+
+
+def test_info_on_a_file_that_is_not_a_result():
+    res = debond("info", "/proc/version")
+    assert res.returncode == 2 and "cannot read" in res.stderr
+
+
+def test_sigkill_during_dissolution_then_resume(tmp_path):
+    """SIGKILL at a random moment of the dissolution (after the second checkpoint), then the
+    same command: the final file equals that of an uninterrupted run, variable by variable
+    (wall-clock times excepted)."""
+    ref_dir, cut_dir = tmp_path / "ref", tmp_path / "cut"
+    ref = debond("run", *BASE, *TINY, "--out", str(ref_dir), timeout=900)
+    assert ref.returncode == 0, ref.stderr
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "demcore.cli", "run", *BASE, *TINY,
+                             "--out", str(cut_dir)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    last, changes = None, 0
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            stamp = next(cut_dir.glob("*.checkpoint.npz")).stat().st_mtime_ns
+        except (StopIteration, FileNotFoundError):
+            stamp = last
+        if stamp != last:
+            last, changes = stamp, changes + 1
+            if changes >= 2:  # killed somewhere inside the third increment
+                time.sleep(0.3)
+                proc.send_signal(signal.SIGKILL)
+                break
+        time.sleep(0.05)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed"
+    again = debond("run", *BASE, *TINY, "--out", str(cut_dir), timeout=900)
+    assert again.returncode == 0, again.stderr
+    a = xr.load_dataset(next(ref_dir.glob("*.nc")))
+    b = xr.load_dataset(next(cut_dir.glob("*.nc")))
+    assert a.sizes == b.sizes
+    for name in a.data_vars:
+        if name != "wall_time":
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    assert not list(cut_dir.glob("*.checkpoint.npz"))
