@@ -3,6 +3,8 @@
     debond run --cementation 13MB --pressure 1e6 --k0 0.7 --grains 3000 --model global --out results/
     debond demo
     debond info results/FILE.nc
+    debond sweep studies/quick.toml [--out DIR] [--workers N] [--scheduler ADDRESS]
+    debond report DIR
 """
 from __future__ import annotations
 
@@ -14,7 +16,9 @@ import numpy as np
 
 from .errors import InstabilityError, OutputError, ParameterError, StateError
 
-DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=300, model="global")
+DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=200, model="global")
+#: the demo's speed settings (not the paper's): damping, a stiffer servo, coarse increments
+DEMO_SPEED = dict(damping=0.2, servo_kp=1e-8, dA_early=0.1, dA_late=0.2, min_checks=2)
 
 
 def _value(text):
@@ -132,9 +136,10 @@ def _demo(args):
     from .params import make_case
 
     params = make_case(DEMO["cementation"], DEMO["pressure"], DEMO["k0_init"],
-                       grains=DEMO["grains"], model=DEMO["model"])
+                       grains=DEMO["grains"], model=DEMO["model"], **DEMO_SPEED)
     print(f"debond demo: {DEMO['cementation']} at {DEMO['pressure']:g} Pa, k0_init "
-          f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model")
+          f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model, with speed "
+          f"settings {DEMO_SPEED} (the paper's settings: debond run)")
     _run(args, params)
 
 
@@ -169,13 +174,44 @@ def parser():
     common(demo)
     info = sub.add_parser("info", help="summarise a result file")
     info.add_argument("file")
+    sweep = sub.add_parser("sweep", help="run every case of a study file (TOML)")
+    sweep.add_argument("study", help="study file, e.g. studies/quick.toml")
+    sweep.add_argument("--out", default=None, help="output folder (default results/STUDY)")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="local worker processes (default: CPUs / threads; 0: this process)")
+    sweep.add_argument("--scheduler", default=None,
+                       help="address of a dask.distributed scheduler to run the cases on")
+    sweep.add_argument("--threads", type=int, default=None,
+                       help="numba threads per worker (default: the study's, else 1)")
+    sweep.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="override a parameter of every case (e.g. --set grains=300)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    report = sub.add_parser("report", help="figures and report.html of a sweep's folder")
+    report.add_argument("dir", help="the sweep's output folder")
+    report.add_argument("--out", default=None, help="report folder (default DIR/report)")
+    report.add_argument("--phi", type=float, default=None,
+                        help="friction angle of the Mohr-Coulomb envelope [deg] "
+                             "(default atan(mu), the contact friction)")
     return ap
+
+
+def _sweep(args):
+    from .sweep import main as sweep_main
+
+    sweep_main(args)
+
+
+def _report(args):
+    from reports.report import main as report_main
+
+    report_main(args)
 
 
 def main(argv=None):
     args = parser().parse_args(argv)
     try:
-        {"run": _run, "demo": _demo, "info": _info}[args.command](args)
+        {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep,
+         "report": _report}[args.command](args)
     except (ParameterError, StateError, OutputError, InstabilityError) as exc:
         print(f"debond: error: {exc}", file=sys.stderr)
         return 2
