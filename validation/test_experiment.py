@@ -25,11 +25,11 @@ def case(k0, model, **extra):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(experiment_dir):
     """13MB at 1 MPa, k0_init 0.2 and 0.7, global model; the constant model starts from the
     same prepared samples (the same state after h), so the two models differ only in the
     softening of the contacts during dissolution."""
-    out = tmp_path_factory.mktemp("experiment")
+    out = experiment_dir
     res = {}
     for k0 in (0.2, 0.7):
         res[k0, "global"] = run_case(case(k0, "global"), out)
