@@ -4,5 +4,6 @@
 see :mod:`demcore.experiment`, and :mod:`demcore.engine` for the DEM itself.
 """
 from .experiment import run, run_case
+from .store import open_study
 
-__all__ = ["run", "run_case"]
+__all__ = ["run", "run_case", "open_study"]

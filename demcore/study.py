@@ -1,0 +1,221 @@
+"""Study files: a grid of cases (MODEL.md §8) in TOML, read into a :class:`Study`.
+
+A study file::
+
+    [study]                 # all optional
+    name = "paper"          # default: the file's stem; the default output folder results/NAME
+    description = "..."
+    preset = "paper"        # preset of every case (demcore.params.PRESETS)
+    threads = 1             # numba threads per worker
+    [grid]                  # the product of these axes; model and seed default to global, 0
+    cementation = ["2T", "13MB"]
+    pressure = [1e5, 1e6]   # P_confinement [Pa]
+    k0_init = [0.2, 0.7]
+    model = ["global", "constant"]
+    seed = [0]
+    [common]                # CaseParams overrides of every case; a list is swept too
+    grains = 3000
+    [[variants]]            # more cases: the grid with some axes replaced, overrides added
+    name = "p_c"
+    grid = {cementation = ["11BB"], pressure = [1e5]}
+    set = {p_c_override = [0.5, 0.75, 1.0]}
+    [cluster]               # optional: a Dask cluster instead of local processes
+    kind = "slurm"          # local, or a dask-jobqueue cluster: slurm, pbs, sge, lsf, ...
+    jobs = 10               # jobs to start (cluster.scale(jobs=...))
+    options = {cores = 1, processes = 1, memory = "4GiB", walltime = "24:00:00"}
+
+The main grid's cases are the variant ``'base'``. Every value is checked by
+:func:`demcore.params.make_case` before any computation; a bad one is refused with a
+ParameterError naming the table, the key and the allowed range.
+"""
+import dataclasses
+import itertools
+import tomllib
+from pathlib import Path
+
+from .errors import ParameterError
+from .experiment import case_name, sample_name
+from .params import CaseParams, make_case
+
+AXES = ("cementation", "pressure", "k0_init", "model", "seed")
+"""Axes of a study's grid, the scalar coordinates of every results file."""
+
+BASE = "base"
+"""Variant name of the cases of the main grid."""
+
+JOBQUEUE = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
+            "lsf": "LSFCluster", "htcondor": "HTCondorCluster", "oar": "OARCluster",
+            "moab": "MoabCluster"}
+"""``[cluster] kind`` -> dask-jobqueue class ('local' is distributed.LocalCluster)."""
+
+_DEFAULT_AXES = {"model": ["global"], "seed": [0]}
+_KEYS = {"study file": {"study", "grid", "common", "variants", "cluster"},
+         "[study]": {"name", "description", "preset", "threads"},
+         "[[variants]]": {"name", "description", "grid", "set"},
+         "[cluster]": {"kind", "jobs", "options"}}
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One case of a study: its variant's name and its parameters."""
+
+    variant: str
+    params: CaseParams
+
+    @property
+    def name(self):
+        """File stem of its results (:func:`demcore.experiment.case_name`)."""
+        return case_name(self.params)
+
+    @property
+    def sample(self):
+        """File stem of its prepared sample (:func:`demcore.experiment.sample_name`)."""
+        return sample_name(self.params)
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """A study: ``name``, ``description``, its distinct ``cases`` (tuple of :class:`Case`,
+    the first variant kept where two give the same case), ``threads`` [-] numba threads per
+    worker, and ``cluster`` (the ``[cluster]`` table, or None for local processes)."""
+
+    name: str
+    cases: tuple
+    threads: int = 1
+    cluster: dict | None = None
+    description: str = ""
+
+
+def load_study(path, overrides=None):
+    """Read a study file (TOML, module docstring) into a :class:`Study`.
+
+    ``overrides`` (dict, e.g. ``{'grains': 300}``) replace or add values of ``[common]``.
+    Raises ParameterError naming the file and the bad key or value.
+    """
+    path = Path(path)
+    try:
+        spec = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ParameterError(f"cannot read study file '{path}': {exc.strerror or exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"study file '{path}' is not valid TOML: {exc}") from exc
+    if overrides:
+        spec = {**spec, "common": {**spec.get("common", {}), **overrides}}
+    try:
+        return study_from_dict(spec, default_name=path.stem)
+    except ParameterError as exc:
+        raise ParameterError(f"study file '{path}': {exc}") from None
+
+
+def parse_settings(items):
+    """``['NAME=VALUE', ...]`` as a dict; VALUE is read as a TOML value (``300``, ``1e9``,
+    ``[0.5, 1.0]``, ``"total"``), else kept as text."""
+    settings = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            settings[name.strip()] = tomllib.loads(f"value = {text.strip()}")["value"]
+        except tomllib.TOMLDecodeError:
+            settings[name.strip()] = text.strip()
+    return settings
+
+
+def study_from_dict(spec, default_name="study"):
+    """Build a :class:`Study` from the parsed TOML tables ``spec`` (a dict)."""
+    _check_keys("study file", spec)
+    head = spec.get("study", {})
+    _check_keys("[study]", head)
+    preset = head.get("preset", "paper")
+    threads = count("[study] threads", head.get("threads", 1), least=1)
+    grid = {**_DEFAULT_AXES, **_axes("[grid]", spec.get("grid", {}))}
+    missing = [axis for axis in AXES if axis not in grid]
+    if missing:
+        raise ParameterError(f"[grid] lacks the axes {missing}")
+    common = _overrides("[common]", spec.get("common", {}))
+    cases = list(_expand(BASE, grid, common, preset))
+    names = {BASE}
+    if not isinstance(spec.get("variants", []), list):
+        raise ParameterError("variants must be an array of tables: write [[variants]]")
+    for variant in spec.get("variants", []):
+        _check_keys("[[variants]]", variant)
+        name = variant.get("name")
+        if not isinstance(name, str) or not name or name in names:
+            raise ParameterError(f"[[variants]] name = {name!r} must be a new, non-empty string "
+                                 f"(taken: {sorted(names)})")
+        names.add(name)
+        where = f"variant {name!r}"
+        axes = {**grid, **_axes(f"{where} grid", variant.get("grid", {}))}
+        extra = _overrides(f"{where} set", variant.get("set", {}))
+        cases += _expand(name, axes, {**common, **extra}, preset)
+    unique = {}
+    for case in cases:
+        unique.setdefault(case.name, case)
+    return Study(name=str(head.get("name", default_name)), cases=tuple(unique.values()),
+                 threads=threads, cluster=_cluster(spec.get("cluster")),
+                 description=str(head.get("description", "")))
+
+
+def _expand(variant, axes, overrides, preset):
+    """The cases of the product of the grid axes and the list-valued overrides."""
+    swept = {key: value if isinstance(value, list) else [value]
+             for key, value in overrides.items()}
+    keys = list(AXES) + list(swept)
+    for values in itertools.product(*(axes[a] for a in AXES), *swept.values()):
+        chosen = dict(zip(keys, values))
+        try:
+            params = make_case(chosen.pop("cementation"), chosen.pop("pressure"),
+                               chosen.pop("k0_init"), preset=preset, **chosen)
+        except ParameterError as exc:
+            raise ParameterError(f"variant {variant!r}: {exc}") from None
+        yield Case(variant, params)
+
+
+def _axes(where, table):
+    unknown = sorted(set(table) - set(AXES))
+    if unknown:
+        raise ParameterError(f"{where}: unknown axes {unknown}; expected some of {list(AXES)} "
+                             "(set other parameters in [common] or a variant's set)")
+    axes = {axis: value if isinstance(value, list) else [value] for axis, value in table.items()}
+    empty = [axis for axis, value in axes.items() if not value]
+    if empty:
+        raise ParameterError(f"{where}: axes {empty} are empty lists")
+    return axes
+
+
+def _overrides(where, table):
+    clash = sorted(set(table) & {*AXES, "preset"})
+    if clash:
+        raise ParameterError(f"{where}: {clash} belong in the grid ([study] for preset)")
+    return dict(table)
+
+
+def _cluster(spec):
+    if spec is None:
+        return None
+    _check_keys("[cluster]", spec)
+    kind = spec.get("kind", "local")
+    if kind != "local" and kind not in JOBQUEUE:
+        raise ParameterError(f"[cluster] kind = {kind!r}; expected 'local' or one of "
+                             f"{list(JOBQUEUE)}")
+    count("[cluster] jobs", spec.get("jobs", 1), least=1)
+    if not isinstance(spec.get("options", {}), dict):
+        raise ParameterError("[cluster] options must be a table of the cluster's arguments")
+    return dict(spec)
+
+
+def _check_keys(where, table):
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where} must be a table, got {table!r}")
+    unknown = sorted(set(table) - _KEYS[where])
+    if unknown:
+        raise ParameterError(f"{where}: unknown keys {unknown}; expected some of "
+                             f"{sorted(_KEYS[where])}")
+
+
+def count(name, value, least):
+    """``value`` if it is an integer >= ``least``, else a ParameterError naming it."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise ParameterError(f"{name} = {value!r} must be an integer >= {least}")
+    return value

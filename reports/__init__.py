@@ -1,0 +1,7 @@
+"""Reports of debond sweeps: the study's figures (PNG, PDF) and one report.html.
+
+:func:`reports.report.build_report` (``debond report DIR``) draws them from a sweep's folder;
+the figure modules are :mod:`reports.curves` (k0 and micro-mechanics against xi),
+:mod:`reports.fabric_plots` (directional force distributions), :mod:`reports.bonds` (rupture
+modes, bonds broken during preparation) and :mod:`reports.stress` (Mohr circles, failure).
+"""

@@ -1,0 +1,152 @@
+"""``debond report DIR``: every figure of a sweep as PNG and PDF, and one ``report.html``.
+
+    debond report results/quick            # writes results/quick/report/
+
+The figures (:data:`FIGURES`) and tables (preparation bonds, Mohr-Coulomb check, also as
+CSV) are drawn from :func:`demcore.store.open_study`; each has a caption that says what it
+shows and which cases it draws. A figure with no case to draw is a placeholder that says so,
+so the report always has every figure. Matplotlib draws off screen (Figure objects, Agg for
+PNG); no window is opened and no pyplot state is touched.
+"""
+import csv
+import html
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from demcore import io
+from demcore.store import open_study
+from demcore.sweep import STATUS_FILE
+from reports.bonds import preparation_table, rupture_modes
+from reports.cases import describe, label, load_runs
+from reports.curves import delta_k0, k0_models, k0_surface, k0_variants, k0_xi, micro_xi
+from reports.fabric_plots import force_extremes, force_polar
+from reports.stress import failure_table, friction_angle, mohr
+
+FIGURES = (k0_xi, k0_models, k0_variants, micro_xi, k0_surface, delta_k0, force_polar,
+           force_extremes, rupture_modes, mohr)
+"""The figure functions, in the report's order (``mohr`` also takes the friction angle)."""
+
+DPI = 110
+_STYLE = ("body{font-family:sans-serif;max-width:75em;margin:auto;padding:1em;color:#222}"
+          "figure{margin:2em 0}img{max-width:100%;border:1px solid #ddd}"
+          "figcaption{font-size:.95em}table{border-collapse:collapse;font-size:.85em}"
+          "td,th{border:1px solid #ccc;padding:.2em .5em}th{background:#eee}"
+          "caption{caption-side:top;text-align:left;padding:.3em 0}")
+
+
+def build_report(directory, out=None, *, phi_deg=None):
+    """Draw every figure and table of a sweep's folder and write ``report.html``.
+
+    Parameters
+    ----------
+    directory : str or Path
+        The sweep's output folder (its ``*.nc`` results; ``sweep_status.json`` if there).
+    out : str or Path, optional
+        Folder of the report (default ``DIRECTORY/report``).
+    phi_deg : float, optional
+        Friction angle of the Mohr-Coulomb envelope [deg] (default atan(mu) of the cases).
+
+    Returns
+    -------
+    Path
+        The ``report.html`` written.
+    """
+    study = open_study(directory, lazy=False)
+    runs = load_runs(study)
+    out = io.check_writable(out or Path(directory) / "report")
+    phi = friction_angle(study, phi_deg)
+    plots = []
+    for draw in FIGURES:
+        plot = draw(runs, phi) if draw is mohr else draw(runs)
+        plot.figure.savefig(out / f"{plot.name}.png", dpi=DPI)
+        plot.figure.set_layout_engine("none")  # the PDF keeps the layout the PNG computed
+        plot.figure.savefig(out / f"{plot.name}.pdf")
+        plots.append(plot)
+    tables = [preparation_table(runs), failure_table(runs, phi)]
+    for table in tables:
+        with open(out / f"{table.name}.csv", "w", newline="") as fh:
+            csv.writer(fh).writerows([table.header, *table.rows])
+    page = _page(study, runs, plots, tables, _failures(Path(directory) / STATUS_FILE))
+    target = out / "report.html"
+    io._atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
+    return target
+
+
+def main(args):
+    """``debond report`` (the CLI's parsed ``args``)."""
+    path = build_report(args.dir, args.out, phi_deg=args.phi)
+    print(f"report: {path} ({len(FIGURES)} figures as PNG and PDF beside it)")
+
+
+def _failures(path):
+    """{case: error} of the failed cases of sweep_status.json; {} if there is none."""
+    try:
+        cases = json.loads(path.read_text()).get("cases", {})
+    except (OSError, ValueError):
+        return {}
+    return {name: entry.get("error", "") for name, entry in cases.items()
+            if entry.get("state") == "failed"}
+
+
+def _page(study, runs, plots, tables, failures):
+    e = html.escape
+    attrs = study.attrs
+    states = [str(run.data["status"].item()) for run in runs]
+    facts = [("study folder", attrs.get("study_directory", "")),
+             ("cases", f"{len(runs)} ({states.count('complete')} complete, "
+                       f"{len(runs) - states.count('complete')} not finished)"),
+             ("grid", describe(runs)),
+             ("preset", attrs.get("preset", "varies")), ("grains", attrs.get("grains", "varies")),
+             ("debond", attrs.get("debond_version", "varies"))]
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             f"<title>debond report: {e(str(attrs.get('study_directory', '')))}</title>",
+             f"<style>{_STYLE}</style></head><body>", "<h1>debond report</h1>",
+             "<ul>" + "".join(f"<li><b>{e(k)}</b>: {e(str(v))}</li>" for k, v in facts)
+             + "</ul>"]
+    if failures:
+        parts.append(f"<h2>Failed cases ({len(failures)})</h2><ul>" + "".join(
+            f"<li><code>{e(n)}</code>: {e(err)}</li>" for n, err in failures.items()) + "</ul>")
+    parts.append("<h2>Contents</h2><ol>" + "".join(
+        f'<li><a href="#{p.name}">{e(p.name)}</a></li>' for p in plots) + "".join(
+        f'<li><a href="#{t.name}">{e(t.name)}</a> (table)</li>' for t in tables) + "</ol>")
+    parts.append("<h2>Figures</h2>")
+    for n, plot in enumerate(plots, 1):
+        parts.append(
+            f'<figure id="{plot.name}"><a href="{plot.name}.pdf"><img src="{plot.name}.png" '
+            f'alt="{e(plot.name)}"></a><figcaption><b>Figure {n} ({e(plot.name)}).</b> '
+            f'{e(plot.caption)} [<a href="{plot.name}.png">PNG</a>, '
+            f'<a href="{plot.name}.pdf">PDF</a>]</figcaption></figure>')
+    parts.append("<h2>Tables</h2>")
+    for n, table in enumerate(tables, 1):
+        parts.append(_table(table, n))
+    parts.append(_case_list(runs))
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
+
+
+def _table(table, n):
+    e = html.escape
+    head = "".join(f"<th>{e(h)}</th>" for h in table.header)
+    body = "".join("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>"
+                   for row in table.rows)
+    return (f'<table id="{table.name}"><caption><b>Table {n} ({e(table.name)}).</b> '
+            f'{e(table.caption)} [<a href="{table.name}.csv">CSV</a>]</caption>'
+            f"<tr>{head}</tr>{body}</table>")
+
+
+def _case_list(runs):
+    e = html.escape
+    rows = []
+    for run in runs:
+        k0 = run.data["k0"].values
+        end = f"{k0[-1]:.3f}" if k0.size and np.isfinite(k0[-1]) else "-"
+        rows.append(f"<tr><td>{e(label(run))}</td><td>{e(str(run.data['status'].item()))}</td>"
+                    f"<td>{run.data.sizes['step']}</td><td>{end}</td>"
+                    f"<td><code>{e(os.path.basename(str(run.data['case_file'].item())))}"
+                    "</code></td></tr>")
+    return ('<h2>Cases</h2><table id="cases"><tr><th>case</th><th>status</th>'
+            "<th>snapshots</th><th>final k0</th><th>file</th></tr>" + "".join(rows)
+            + "</table>")

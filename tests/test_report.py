@@ -1,0 +1,72 @@
+"""Tests of reports: the report of a small synthetic sweep has every figure, non-empty (PNG
+and PDF), linked from report.html with its caption; missing cases give placeholders."""
+import json
+import re
+
+import matplotlib.image as mpimg
+
+from demcore import cli
+from demcore.params import make_case
+from reports.report import FIGURES, build_report
+from test_store import write_case
+
+
+def small_sweep(directory):
+    """10 synthetic cases: 2 cementations x 2 k0_init x 2 models at 1 MPa, one running case
+    at 0.1 MPa, one p_c variant; a status file with one failed case."""
+    for cementation in ("2T", "13MB"):
+        for k0_init in (0.2, 0.7):
+            for model in ("global", "constant"):
+                write_case(directory, make_case(cementation, 1e6, k0_init, grains=150,
+                                                model=model), steps=6)
+    write_case(directory, make_case("13MB", 1e5, 0.2, grains=150), steps=4, status="running")
+    write_case(directory, make_case("11BB", 1e5, 0.2, grains=150, p_c_override=0.5), steps=3)
+    (directory / "sweep_status.json").write_text(json.dumps(
+        {"cases": {"2T_P1e+07_bad": {"state": "failed", "error": "RuntimeError: synthetic"}}}))
+
+
+def check_figures(html_path):
+    """Every figure of FIGURES is in the page, with a caption and non-empty PNG and PDF
+    files that the page links; returns the page."""
+    out, page = html_path.parent, html_path.read_text()
+    names = re.findall(r'<figure id="([^"]+)"', page)
+    assert len(names) == len(FIGURES) == len(set(names))
+    for name in names:
+        for ext in ("png", "pdf"):
+            assert (out / f"{name}.{ext}").stat().st_size > 0, name
+            assert f'href="{name}.{ext}"' in page, name
+        assert f'src="{name}.png"' in page and (out / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+        image = mpimg.imread(out / f"{name}.png")
+        assert (image != image[0, 0]).any(), name  # more than one colour
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page, re.S)
+    assert len(captions) == len(names) and all(len(c) > 100 for c in captions)
+    return page
+
+
+def test_report_of_a_small_sweep_has_every_figure(tmp_path):
+    small_sweep(tmp_path)
+    page = check_figures(build_report(tmp_path))
+    assert "Not drawn" not in page  # every figure has cases to draw in this sweep
+    assert "Cases: 10 cases" in page  # rupture modes: every case
+    assert "Cases: 9 cases" in page  # delta k0: the main grid's cases
+    assert "5 of 5 cases lie inside the window. Cases: 5 cases" in page  # k0(xi): global
+    assert "RuntimeError: synthetic" in page
+    report = tmp_path / "report"
+    for table in ("preparation_bonds", "failure"):
+        assert f'<table id="{table}">' in page and (report / f"{table}.csv").stat().st_size > 0
+    rows = (report / "preparation_bonds.csv").read_text().splitlines()
+    assert len(rows) == 1 + 10 and rows[1].endswith(",400,390,380,20,5.0")
+    assert page.count("<tr><td>") >= 3 * 10  # two tables and the case list
+
+
+def test_report_with_missing_cases_has_placeholders(tmp_path, capsys):
+    write_case(tmp_path, make_case("2MB", 1e7, 1.5, grains=150, model="constant"), steps=1,
+               status="running")
+    out = tmp_path / "elsewhere"
+    assert cli.main(["report", str(tmp_path), "--out", str(out), "--phi", "30"]) == 0
+    assert "report.html" in capsys.readouterr().out
+    page = check_figures(out / "report.html")
+    assert page.count("Not drawn: the study has no case of the main grid with the global") == 6
+    assert "Not drawn: the study has no variant" in page
+    assert "phi = 30.0 deg" in page
+    assert "Failed cases" not in page

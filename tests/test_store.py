@@ -1,0 +1,142 @@
+"""Tests of demcore.store: a folder of results files as one Dataset over the case dimensions.
+
+:func:`write_case` writes a synthetic results file (every variable of io.VARIABLES, a
+plausible k0(xi) path and fabric) without any DEM; the sweep and report tests use it too.
+"""
+import importlib.util
+import zlib
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from demcore.errors import ParameterError, StateError
+from demcore.experiment import case_name
+from demcore.fabric import fabric_summary
+from demcore.io import VARIABLES, ResultWriter
+from demcore.params import make_case
+from demcore.store import BASE, CASE_DIMS, case_data, open_study, present_cases, variant_labels
+
+PREPARATION = {"n_bond_cementation": 400, "n_bond_after_g": 390, "n_bond_after_h": 380,
+               "after_f_sigma_x": 4.0e3, "after_f_sigma_z": 1.0e4, "wall_time": 12.5}
+
+
+def snapshot(k, steps, params, rng):
+    """A complete snapshot k of ``steps``: xi linear in k, k0 towards an end value between
+    0.3 and 0.4 that rises with the modulus, fabric of normals stretched along z (more so as
+    xi grows)."""
+    xi = k / max(steps - 1, 1)
+    end = 0.3 + 0.1 * params.young_cemented / 1e9
+    k0 = params.k0_init + xi * (end - params.k0_init) + 0.005 * rng.normal()
+    n = rng.normal(size=(300, 3)) * (1.0, 1.0, 1.3 + 0.4 * xi)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    snap = fabric_summary(n, rng.exponential(1.0, 300) * (1.0 + np.abs(n[:, 2])))
+    n_bond = int(round(380 * (1.0 - xi)))
+    broken = 380 - n_bond
+    values = dict(k0=k0, xi=xi, n_bond=n_bond, n_broken_dissolution=broken - broken // 4,
+                  n_broken_loading=broken // 4, n_broken_tension=broken // 8,
+                  n_broken_shear=broken // 4 - broken // 8,
+                  dissolved_surface=1e-9 * xi * (1.0 + params.young_cemented / 1e9),
+                  young_mean=params.young_cemented * (1.0 - 0.9 * xi), n_contact=900 - 50 * k,
+                  coordination=(900 - 50 * k) / 150.0, mean_force=0.1 * params.pressure / 1e6,
+                  porosity=0.4 + 0.001 * k, strain_x=0.0, strain_z=1e-4 * k,
+                  x_lat=1e-3, z_top=1e-3 * (1 - 1e-4 * k),
+                  sigma_x=k0 * params.pressure, sigma_z=params.pressure,
+                  iterations=500 * (k + 1), dt=1e-8, wall_time=2.0 * k, unbalanced=0.005)
+    snap.update(values)
+    assert set(snap) == set(VARIABLES)
+    return snap
+
+
+def write_case(directory, params, steps=5, status="complete"):
+    """Write the synthetic results file of ``params`` in ``directory``; returns its path."""
+    name = case_name(params)
+    path = directory / f"{name}.nc"
+    writer = ResultWriter.for_case(path, params, PREPARATION)
+    writer.attrs["status"] = status
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    snapshots = [snapshot(k, steps, params, rng) for k in range(steps)]
+    writer.snapshots = snapshots[:-1]  # one write: append checks the last and writes all
+    writer.append(snapshots[-1])
+    return path
+
+
+def test_ragged_runs_are_padded_and_placed_on_their_coordinates(tmp_path):
+    short = make_case("2T", 1e6, 0.2, grains=150)
+    long = make_case("13MB", 1e5, 0.7, grains=150)
+    write_case(tmp_path, short, steps=3)
+    write_case(tmp_path, long, steps=6, status="running")
+    study = open_study(tmp_path)
+    assert study["k0"].dims == CASE_DIMS + ("step",)
+    assert list(study["cementation"].values) == ["2T", "13MB"]  # table order, not sorted text
+    assert list(study["pressure"].values) == [1e5, 1e6]
+    assert list(study["k0_init"].values) == [0.2, 0.7]
+    assert list(study["variant"].values) == [BASE]
+    assert study.sizes["step"] == 6
+    assert study["fabric_force"].dims == CASE_DIMS + ("step", "i", "j")
+    a = study["k0"].sel(cementation="2T", pressure=1e6, k0_init=0.2, model="global", seed=0,
+                        variant=BASE).values
+    assert np.isfinite(a[:3]).all() and np.isnan(a[3:]).all()
+    with xr.open_dataset(tmp_path / f"{case_name(short)}.nc") as ds:
+        np.testing.assert_array_equal(a[:3], ds["k0"].values)
+    # a grid point without a file is all NaN; per-case values become variables
+    assert np.isnan(study["k0"].sel(cementation="2T", pressure=1e5, k0_init=0.2).values).all()
+    assert study["n_snapshot"].sel(cementation="13MB", pressure=1e5, k0_init=0.7).item() == 6
+    assert study["status"].sel(cementation="13MB", pressure=1e5, k0_init=0.7).item() == "running"
+    assert study["prep_n_bond_cementation"].sel(cementation="2T", pressure=1e6,
+                                                k0_init=0.2).item() == 400
+    assert study["k0"].attrs["units"] == "1" and study["pressure"].attrs["units"] == "Pa"
+    assert study.attrs["grains"] == 150 and study.attrs["n_cases"] == 2
+
+
+def test_present_cases_and_case_data_trim_the_padding(tmp_path):
+    write_case(tmp_path, make_case("2T", 1e6, 0.2, grains=150), steps=3)
+    write_case(tmp_path, make_case("2T", 1e6, 0.7, grains=150, model="constant"), steps=5)
+    study = open_study(tmp_path, lazy=False)
+    cases = present_cases(study)
+    assert len(cases) == 2 and all(set(c) == set(CASE_DIMS) for c in cases)
+    sizes = {c["model"]: case_data(study, c).sizes["step"] for c in cases}
+    assert sizes == {"global": 3, "constant": 5}
+    one = case_data(study, cases[0])
+    assert np.isfinite(one["k0"].values).all()
+
+
+def test_lazy_reading_needs_dask(tmp_path):
+    write_case(tmp_path, make_case("2T", 1e6, 0.2, grains=150))
+    if importlib.util.find_spec("dask") is None:
+        with pytest.raises(ParameterError, match="needs dask"):
+            open_study(tmp_path, lazy=True)
+        return
+    study = open_study(tmp_path, lazy=True)
+    assert study["k0"].chunks is not None
+    assert np.isfinite(study["k0"].values).sum() == 5
+
+
+def test_variants_are_the_parameters_that_set_cases_apart(tmp_path):
+    common = dict(grains=150, damping=0.2)
+    write_case(tmp_path, make_case("11BB", 1e5, 0.2, **common))
+    for p_c in (0.5, 1.0):
+        write_case(tmp_path, make_case("11BB", 1e5, 0.2, p_c_override=p_c, **common))
+    write_case(tmp_path, make_case("11BB", 1e5, 0.2, young_override=1e9, **common))
+    study = open_study(tmp_path)
+    assert list(study["variant"].values) == [BASE, "p_c_override=0.5", "p_c_override=1",
+                                             "young_override=1e+09"]
+    assert len(present_cases(study)) == 4
+    assert study.attrs["damping"] == 0.2  # common to every file: a global attribute
+    assert variant_labels([{"preset": "paper", "dA_late": 0.05}]) == [BASE]
+
+
+def test_same_case_twice_and_foreign_files_are_refused(tmp_path):
+    with pytest.raises(StateError, match="no results file"):
+        open_study(tmp_path)
+    params = make_case("2T", 1e6, 0.2, grains=150)
+    path = write_case(tmp_path, params)
+    (tmp_path / "copy.nc").write_bytes(path.read_bytes())
+    with pytest.raises(StateError, match="same case"):
+        open_study(tmp_path)
+    (tmp_path / "copy.nc").unlink()
+    xr.Dataset({"x": ("t", [1.0])}).to_netcdf(tmp_path / "foreign.nc")
+    with pytest.raises(StateError, match="foreign.nc"):
+        open_study(tmp_path)
+    with pytest.raises(StateError, match="does not exist"):
+        open_study(tmp_path / "missing")

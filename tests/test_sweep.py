@@ -1,0 +1,202 @@
+"""Tests of demcore.study and demcore.sweep with synthetic runners (no DEM is run).
+
+The runners are module functions (worker processes import them by name). They log every call
+to ``calls.log`` in the output folder, so calls are counted across processes, and write a
+fake prepared sample or a synthetic complete results file (tests/test_store.py).
+"""
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from demcore import cli
+from demcore import sweep as sweep_module
+from demcore.errors import ParameterError
+from demcore.experiment import case_name, sample_name
+from demcore.study import BASE, load_study, parse_settings, study_from_dict
+from demcore.sweep import STATUS_FILE, run_sweep
+from test_store import write_case
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+GRID = {"cementation": ["2T", "13MB"], "pressure": [1e6], "k0_init": [0.2, 0.7]}
+FAIL_SEED, FAIL_PREP_SEED = 7, 8
+
+
+def fake_runner(params, out_dir, prepare_only):
+    """Log the call; write the sample (preparation) or a complete results file (case).
+    Cases of seed FAIL_SEED and preparations of seed FAIL_PREP_SEED always fail."""
+    out = Path(out_dir)
+    with open(out / "calls.log", "a") as log:
+        log.write(f"{'sample' if prepare_only else 'case'} "
+                  f"{sample_name(params) if prepare_only else case_name(params)}\n")
+    if prepare_only:
+        if params.seed == FAIL_PREP_SEED:
+            raise RuntimeError("synthetic preparation failure")
+        (out / f"{sample_name(params)}.sample.npz").write_bytes(b"sample")
+        return
+    if not (out / f"{sample_name(params)}.sample.npz").exists():
+        raise RuntimeError("case started before its sample was prepared")
+    if params.seed == FAIL_SEED:
+        raise RuntimeError("synthetic failure")
+    write_case(out, params, steps=3)
+
+
+def interrupting_runner(params, out_dir, prepare_only):
+    """fake_runner, but the third dissolution is interrupted (as by Ctrl-C) before it ends."""
+    if not prepare_only and len(calls(out_dir, "case")) == 2:
+        with open(Path(out_dir) / "calls.log", "a") as log:
+            log.write(f"case {case_name(params)}\n")
+        raise KeyboardInterrupt
+    fake_runner(params, out_dir, prepare_only)
+
+
+def calls(out_dir, kind):
+    log = Path(out_dir) / "calls.log"
+    lines = log.read_text().splitlines() if log.exists() else []
+    return [line.split()[1] for line in lines if line.split()[0] == kind]
+
+
+def small_study(**extra):
+    return study_from_dict({"grid": dict(GRID, **extra), "common": {"grains": 150}})
+
+
+def test_study_files_parse():
+    quick = load_study(STUDIES / "quick.toml")
+    assert quick.name == "quick" and len(quick.cases) == 8 and quick.threads == 1
+    p = quick.cases[0].params
+    assert (p.grains, p.damping, p.dA_early, p.dA_late, p.min_checks, p.servo_kp) == (
+        200, 0.2, 0.1, 0.2, 2, 1e-8)
+    assert {c.params.model for c in quick.cases} == {"global", "constant"}
+    paper = load_study(STUDIES / "paper.toml")
+    variants = {}
+    for case in paper.cases:
+        variants.setdefault(case.variant, []).append(case.params)
+    assert len(variants[BASE]) == 45 and all(p.grains == 3000 for p in variants[BASE])
+    assert sorted({p.p_c_override for p in variants["p_c"]}) == [0.5, 0.75, 1.0]
+    assert {p.model for p in variants["local"]} == {"local"}
+    assert {p.pressure for p in variants["local"]} == {1e5}
+    assert {p.young_override for p in variants["E1000"]} == {1e9}
+    assert {p.k0_init for p in variants["fabric"]} == {0.4}
+    smaller = load_study(STUDIES / "paper.toml", parse_settings(["grains=300"]))
+    assert {c.params.grains for c in smaller.cases} == {300}
+
+
+def test_bad_studies_are_refused_naming_the_key(tmp_path):
+    bad = [({"grid": dict(GRID, colour=["red"])}, "colour"),
+           ({"grid": {"cementation": ["2T"], "pressure": [1e6]}}, "k0_init"),
+           ({"grid": dict(GRID, k0_init=[5.0])}, "k0_init"),
+           ({"grid": GRID, "common": {"grians": 100}}, "grians"),
+           ({"grid": GRID, "common": {"pressure": 1e5}}, "pressure"),
+           ({"grid": GRID, "variants": [{"name": BASE}]}, "name"),
+           ({"grid": GRID, "cluster": {"kind": "kubernetes"}}, "kind"),
+           ({"grid": GRID, "variants": {"name": "x"}}, "variants"),
+           ({"grid": GRID, "extra": {}}, "extra")]
+    for spec, word in bad:
+        with pytest.raises(ParameterError, match=word):
+            study_from_dict(spec)
+    path = tmp_path / "broken.toml"
+    path.write_text("[grid\n")
+    with pytest.raises(ParameterError, match="broken.toml"):
+        load_study(path)
+    with pytest.raises(ParameterError, match="NAME=VALUE"):
+        parse_settings(["grains"])
+    assert parse_settings(["grains=300", "shear_form=total", "p_c_override=[0.5, 1.0]"]) == {
+        "grains": 300, "shear_form": "total", "p_c_override": [0.5, 1.0]}
+
+
+def test_cases_differing_after_h_share_one_preparation(tmp_path):
+    study = study_from_dict({"grid": dict(GRID, cementation=["2T"]), "common": {"grains": 150},
+                             "variants": [{"name": "fast", "set": {"dA_early": [0.1, 0.2]}}]})
+    assert len(study.cases) == 6
+    result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    assert len(result.complete) == 6 and not result.failed
+    assert sorted(calls(tmp_path, "sample")) == sorted({c.sample for c in study.cases})
+    assert len(calls(tmp_path, "sample")) == 2
+    assert sorted(calls(tmp_path, "case")) == sorted(c.name for c in study.cases)
+
+
+def test_interrupted_sweep_resumes_without_redoing_finished_cases(tmp_path):
+    study = small_study()
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(study, tmp_path, workers=0, runner=interrupting_runner, progress=False)
+    first = calls(tmp_path, "case")
+    finished, interrupted = first[:2], first[2]
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    assert {name: entry["state"] for name, entry in status["cases"].items()
+            if name in finished} == dict.fromkeys(finished, "complete")
+    assert status["cases"][interrupted]["state"] == "pending"
+    result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    second = calls(tmp_path, "case")[len(first):]
+    assert sorted(second) == sorted(set(c.name for c in study.cases) - set(finished))
+    assert interrupted in second and not set(finished) & set(second)
+    assert sorted(result.skipped) == sorted(finished) and len(result.complete) == 4
+    assert len(calls(tmp_path, "sample")) == 4  # samples are not prepared twice
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    assert all(status["cases"][name]["wall_time_s"] >= 0 for name in finished)  # kept
+    again = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    assert len(again.skipped) == 4 and len(calls(tmp_path, "case")) == len(first) + 2
+
+
+def test_failing_case_is_retried_once_then_recorded_while_the_rest_complete(tmp_path):
+    study = small_study(seed=[0, FAIL_SEED])
+    result = run_sweep(study, tmp_path, workers=2, runner=fake_runner, progress=False)
+    bad = {c.name for c in study.cases if c.params.seed == FAIL_SEED}
+    assert set(result.failed) == bad and len(result.complete) == 4
+    assert all("synthetic failure" in error for error in result.failed.values())
+    case_calls = calls(tmp_path, "case")
+    assert all(case_calls.count(name) == 2 for name in bad)
+    assert all(case_calls.count(c.name) == 1 for c in study.cases if c.name not in bad)
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    for name in bad:
+        entry = status["cases"][name]
+        assert entry["state"] == "failed" and entry["attempts"] == 2
+        assert "RuntimeError: synthetic failure" in entry["error"]
+        assert "Traceback" in entry["traceback"]
+    assert sum(e["state"] == "complete" for e in status["cases"].values()) == 4
+
+
+def test_failed_preparation_fails_only_its_cases(tmp_path):
+    study = small_study(seed=[0, FAIL_PREP_SEED])
+    result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    bad = {c.name for c in study.cases if c.params.seed == FAIL_PREP_SEED}
+    assert set(result.failed) == bad and len(result.complete) == 4
+    assert all(e.startswith("preparation failed: RuntimeError") for e in result.failed.values())
+    assert not set(calls(tmp_path, "case")) & bad
+    assert len(calls(tmp_path, "sample")) == 4 + 2 * 4  # each bad one tried twice
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    assert sum(s["state"] == "failed" for s in status["samples"].values()) == 4
+
+
+def test_runner_that_leaves_no_complete_file_is_a_failure(tmp_path):
+    result = run_sweep(small_study(), tmp_path, workers=0, runner=lambda *args: None,
+                       progress=False)
+    assert len(result.failed) == 4
+    assert all("sample" in error for error in result.failed.values())
+
+
+def test_cli_sweep(tmp_path, monkeypatch, capsys):
+    study = tmp_path / "tiny.toml"
+    study.write_text('[grid]\ncementation = ["2T"]\npressure = [1e6]\nk0_init = [0.2, 0.7]\n'
+                     f'seed = [0, {FAIL_SEED}]\n[common]\ngrains = 150\n')
+    monkeypatch.setattr(sweep_module, "run_one", fake_runner)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "2 of 4 cases failed" in err and "synthetic failure" in err
+    assert len(list(out.glob("*.nc"))) == 2
+    assert cli.main(["sweep", str(study), "--out", str(out), "--workers", "-1"]) == 2
+    assert "workers = -1" in capsys.readouterr().err
+
+
+def test_dask_is_needed_only_for_a_scheduler_or_cluster(tmp_path):
+    if importlib.util.find_spec("distributed") is None:
+        with pytest.raises(ParameterError, match="pip install"):
+            run_sweep(small_study(), tmp_path, scheduler="tcp://127.0.0.1:1",
+                      runner=fake_runner, progress=False)
+        return
+    study = study_from_dict({"grid": GRID, "common": {"grains": 150},
+                             "cluster": {"kind": "local", "options": {"processes": False,
+                                                                      "n_workers": 2}}})
+    result = run_sweep(study, tmp_path, runner=fake_runner, progress=False)
+    assert len(result.complete) == 4 and not result.failed
