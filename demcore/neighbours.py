@@ -1,4 +1,4 @@
-"""Neighbour search: a cell list builds the Verlet list of sphere-sphere candidate pairs.
+r"""Neighbour search: a cell list builds the Verlet list of sphere-sphere candidate pairs.
 
 A pair (i < j) is a candidate when :math:`|x_i - x_j| \le R_i + R_j + s` with the skin ``s``
 [m]. The list stays valid while every grain has moved less than ``s/2`` (minus the largest
