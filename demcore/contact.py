@@ -195,7 +195,7 @@ def sphere_sphere_forces(step, dt, young, ks_ratio, alpha_r, alpha_t, tan_phi_ne
         arm1, arm2 = -(r1 - 0.5 * u), -(r2 - 0.5 * u)
         mx = my = mz = 0.0
         if moments:
-            th = relative_rotation(ori, ori, q1_0, q2_0, i, j, k)
+            th = relative_rotation(ori[i], ori[j], q1_0[k], q2_0[k])
             tw = th[0] * nx + th[1] * ny + th[2] * nz
             twist[k] = tw
             bending[k, 0] = th[0] - tw * nx

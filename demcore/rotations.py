@@ -24,18 +24,15 @@ def qmul(a0, a1, a2, a3, b0, b1, b2, b3):
 
 
 @njit(inline="always")
-def relative_rotation(q1, q2, q1_0, q2_0, i, j, k):
-    """Rotation vector Theta [rad] of delta = normalize[(q1 q1_0*)(q2_0 q2*)] (YADE_SPEC §1.5),
-    with q1 = q1[i], q2 = q2[j] (grain orientations) and q1_0[k], q2_0[k] (at creation).
+def relative_rotation(q1, q2, q1_0, q2_0):
+    """Rotation vector Theta [rad] of delta = normalize[(q1 q1_0*)(q2_0 q2*)] (YADE_SPEC §1.5).
 
     Axis-angle as Eigen 3.4: angle = 2 atan2(|v|, |w|) in [0, pi], axis = sign(w) v/|v|
     (w = 0 counts as positive); zero when |v| = 0. To first order Theta is the rotation of
     grain 1 minus that of grain 2 since the contact was created.
     """
-    a = qmul(q1[i, 0], q1[i, 1], q1[i, 2], q1[i, 3],
-             q1_0[k, 0], -q1_0[k, 1], -q1_0[k, 2], -q1_0[k, 3])
-    b = qmul(q2_0[k, 0], q2_0[k, 1], q2_0[k, 2], q2_0[k, 3],
-             q2[j, 0], -q2[j, 1], -q2[j, 2], -q2[j, 3])
+    a = qmul(q1[0], q1[1], q1[2], q1[3], q1_0[0], -q1_0[1], -q1_0[2], -q1_0[3])
+    b = qmul(q2_0[0], q2_0[1], q2_0[2], q2_0[3], q2[0], -q2[1], -q2[2], -q2[3])
     w, x, y, z = qmul(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3])
     qn = math.sqrt(w * w + x * x + y * y + z * z)
     w, x, y, z = w / qn, x / qn, y / qn, z / qn
