@@ -49,7 +49,7 @@ class Dissolution:
         """Trackers of the current state (MODEL.md §7)."""
         return snapshot(oedo.sim, n_bond0=self.n_bond0, broken_before=self.broken_before,
                         dissolved_surface=self.dissolved_surface, box0=np.array(self.box0),
-                        wall_time=self.wall_time, ks_ratio=oedo.params.ks_ratio)
+                        wall_time=self.wall_time)
 
     def done(self, oedo: Oedometer) -> bool:
         return oedo.sim.bonds.count(INTACT) == 0 or self.increments >= oedo.params.max_snapshots

@@ -169,11 +169,16 @@ class Simulation:
                         servo=bool(np.any(self.walls.servo)))
 
     # --- stepping ---------------------------------------------------------------------------
+    def critical_step(self):
+        """(critical step [s], i, j) of the stiffest contact present (motion.critical_timestep;
+        j = -1 - w for a wall contact)."""
+        p, c = self.pairs, self.wall_contacts
+        return critical_timestep(p.i, p.j, p.active, p.kn, p.ks, self.grains.mass, c.active,
+                                 c.kn, c.ks)
+
     def check_timestep(self):
         """Refuse a time step above the critical step of the stiffest contact present."""
-        p, c, g = self.pairs, self.wall_contacts, self.grains
-        crit, i, j = critical_timestep(p.i, p.j, p.active, p.kn, p.ks, g.mass, c.active, c.kn,
-                                       c.ks)
+        crit, i, j = self.critical_step()
         if self.dt >= crit:
             where = f"grains {i} and {j}" if j >= 0 else f"grain {i} and wall {-1 - j}"
             raise InstabilityError(
@@ -213,15 +218,10 @@ class Simulation:
                 raise InstabilityError(
                     f"non-finite position of grain {bad[0]} ({len(bad)} grains) at step "
                     f"{self.step}; its last contact force was {f:.3g} N; dt = {self.dt:.4g} s "
-                    f"against a critical step of {self.check_timestep_value():.4g} s")
+                    f"against a critical step of {self.critical_step()[0]:.4g} s")
             if status & REBUILD:
                 self._rebuild()
             self.check_timestep()
-
-    def check_timestep_value(self) -> float:
-        p, c = self.pairs, self.wall_contacts
-        return critical_timestep(p.i, p.j, p.active, p.kn, p.ks, self.grains.mass, c.active,
-                                 c.kn, c.ks)[0]
 
     # --- checkpoints -------------------------------------------------------------------------
     def state(self) -> tuple[dict, dict]:

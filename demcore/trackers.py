@@ -56,7 +56,7 @@ def bond_counts(bonds) -> dict:
                 n_broken_dissolution=bonds.count(BROKEN_CHEMICAL))
 
 
-def contact_young(sim, ks_ratio) -> np.ndarray:
+def contact_young(sim) -> np.ndarray:
     """Contact moduli Em [Pa] of the real sphere-sphere contacts, from kn = 2 Em R1R2/(R1+R2)."""
     p, r = sim.pairs, sim.grains.radius
     on = p.active != 0
@@ -65,7 +65,7 @@ def contact_young(sim, ks_ratio) -> np.ndarray:
 
 
 def snapshot(sim, *, n_bond0: int, broken_before: dict, dissolved_surface: float,
-             box0: np.ndarray, wall_time: float, ks_ratio: float) -> dict:
+             box0: np.ndarray, wall_time: float) -> dict:
     """The per-snapshot variables of ``io.VARIABLES`` for the current (equilibrated) state.
 
     n_bond0: bonds at the start of dissolution (after h); broken_before: the bond counts then
@@ -77,7 +77,7 @@ def snapshot(sim, *, n_bond0: int, broken_before: dict, dissolved_surface: float
     sx, sz = wall_stresses(sim)
     on = p.active != 0
     force = np.linalg.norm(p.fn[on, None] * p.normal[on] + p.fs[on], axis=1)
-    young = contact_young(sim, ks_ratio)
+    young = contact_young(sim)
     ext = w.extent()
     tension = counts["n_broken_tension"] - broken_before["n_broken_tension"]
     shear = counts["n_broken_shear"] - broken_before["n_broken_shear"]

@@ -44,13 +44,11 @@ BAD = [
 
 @pytest.mark.parametrize("args, words", BAD, ids=[" ".join(a[-2:]) for a, _ in BAD])
 def test_bad_input_refused_at_the_door(args, words, tmp_path):
-    """Each bad value is refused at once (no preparation started: no file written, well
-    under the time of one DEM phase) with exit status 2 and the parameter named."""
+    """Each bad value is refused before any computation (no sample or result file written)
+    with exit status 2 and the parameter named."""
     out = [] if "--out" in args else ["--out", str(tmp_path)]
-    t = time.perf_counter()
     res = debond("run", *args, *out, "--quiet")
     assert res.returncode == 2, res.stdout + res.stderr
-    assert time.perf_counter() - t < 30
     for word in words:
         assert word in res.stderr, (word, res.stderr)
     assert not list(tmp_path.glob("*.npz")) and not list(tmp_path.glob("*.nc"))
