@@ -336,7 +336,9 @@ def _check_choice(name, value, options):
 
 
 def _hint(name, options):
-    close = difflib.get_close_matches(name, options, n=1)
+    """'; did you mean X?' for the closest option (ignoring case), or ''."""
+    same = [o for o in options if str(o).lower() == name.lower()]
+    close = same or difflib.get_close_matches(name, options, n=1)
     return f"; did you mean '{close[0]}'?" if close else ""
 
 

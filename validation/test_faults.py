@@ -28,6 +28,7 @@ def debond(*args, **kw):
 
 BAD = [
     (["--cementation", "13MC", "--pressure", "1e6", "--k0", "0.7"], ["cementation", "13MB"]),
+    (["--cementation", "13mb", "--pressure", "1e6", "--k0", "0.7"], ["did you mean '13MB'"]),
     (["--cementation", "13MB", "--pressure=-1e6", "--k0", "0.7"], ["pressure", "-1000000", "0 < pressure"]),
     (["--cementation", "13MB", "--pressure", "1e6", "--k0", "0"], ["k0_init", "0"]),
     (["--cementation", "13MB", "--pressure", "1e6", "--k0=-0.5"], ["k0_init"]),
