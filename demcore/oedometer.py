@@ -14,12 +14,12 @@ owns what the preparation (steps a-h) and the dissolution loop share:
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
 from .errors import StateError
+from .motion import pwave_timestep
 from .params import CaseParams
 from .state import INTACT
 from .trackers import LATERAL, TOP, unbalanced_force
@@ -94,10 +94,10 @@ class Oedometer:
         self.set_timestep(e_max)
 
     def set_timestep(self, young: float):
-        """dt = dt_factor min(R) / sqrt(E / rho) [s] for the stiffest modulus E [Pa]."""
+        """dt = dt_factor min(R) / sqrt(E / rho) [s] (YADE's PWaveTimeStep) for the stiffest
+        modulus E [Pa]."""
         g = self.sim.grains
-        rho = self.params.density
-        self.sim.dt = self.params.dt_factor * float(g.radius.min()) / math.sqrt(young / rho)
+        self.sim.dt = self.params.dt_factor * pwave_timestep(g.radius, g.mass, young)
         self._set_vmax()
 
     # --- equilibrium -----------------------------------------------------------------------
