@@ -160,6 +160,13 @@ def empty(name, what, caption):
     return Plot(name, fig, f"{caption} Not drawn: the study has no {what}.")
 
 
+def pressure_panels(chosen, **kwargs):
+    """One panel per confining pressure: (fig, [(ax, pressure, runs at that pressure)])."""
+    pressures = sorted(values(chosen, "pressure"))
+    fig, axes = grid_axes(len(pressures), **kwargs)
+    return fig, [(ax, p, select(chosen, pressure=p)) for ax, p in zip(axes, pressures)]
+
+
 def grid_axes(n, ncols=3, size=(4.2, 3.3), **kwargs):
     """A figure (constrained layout) with n panels in rows of at most ncols; returns
     (fig, flat list of n axes)."""

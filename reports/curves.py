@@ -8,8 +8,8 @@ import numpy as np
 from demcore.params import MODELS
 from demcore.store import BASE
 from reports.cases import (NU_WINDOW, Plot, cementation_keys, colour, curve, describe, empty,
-                           grid_axes, k0_keys, keys, main_runs, mpa, pressure_colours, select,
-                           shade_window, style, theory_k0, values)
+                           grid_axes, k0_keys, keys, main_runs, mpa, pressure_colours,
+                           pressure_panels, select, shade_window, style, theory_k0, values)
 from theory import k0_elastic_window
 
 XI = "debonding factor xi [-]"
@@ -29,11 +29,10 @@ def k0_xi(runs):
     if not chosen:
         return empty("k0_xi", "case of the main grid with the global model", caption)
     k0s = values(chosen, "k0_init")
-    pressures = sorted(values(chosen, "pressure"))
-    fig, axes = grid_axes(len(pressures), sharey=True)
-    for ax, pressure in zip(axes, pressures):
+    fig, panels = pressure_panels(chosen, sharey=True)
+    for ax, pressure, at_pressure in panels:
         shade_window(ax)
-        for run in select(chosen, pressure=pressure):
+        for run in at_pressure:
             xi = run.data["xi"].values
             curve(ax, xi, run.data["k0"], color=colour(run), ls=style(run, k0s))
             line = theory_k0(run, xi)
@@ -135,11 +134,10 @@ def k0_surface(runs):
     if not chosen:
         return empty("k0_surface", "case of the main grid with the global model", caption)
     k0s = values(chosen, "k0_init")
-    pressures = sorted(values(chosen, "pressure"))
-    fig, axes = grid_axes(len(pressures), sharey=True)
-    for ax, pressure in zip(axes, pressures):
+    fig, panels = pressure_panels(chosen, sharey=True)
+    for ax, pressure, at_pressure in panels:
         shade_window(ax)
-        for run in select(chosen, pressure=pressure):
+        for run in at_pressure:
             curve(ax, run.data["dissolved_surface"] * 1e12, run.data["k0"], color=colour(run),
                   ls=style(run, k0s))
         ax.set(title=f"P = {mpa(pressure)}", xlabel="dissolved surface [um^2]",
@@ -162,11 +160,10 @@ def delta_k0(runs):
     hues = dict(zip(k0s, (f"C{n % 10}" for n in range(len(k0s)))))
     models = [m for m in MODELS if m in values(chosen, "model")]
     cementations = values(chosen, "cementation")
-    pressures = sorted(values(chosen, "pressure"))
-    fig, axes = grid_axes(len(pressures), sharey=True)
-    for ax, pressure in zip(axes, pressures):
+    fig, panels = pressure_panels(chosen, sharey=True)
+    for ax, pressure, at_pressure in panels:
         ax.axhline(0.0, color="0.6", lw=0.8)
-        for run in select(chosen, pressure=pressure):
+        for run in at_pressure:
             x = (cementations.index(run.cementation)   # side by side: models, then k0_init
                  + 0.3 * (models.index(run.model) - (len(models) - 1) / 2)
                  + 0.07 * (k0s.index(run.k0_init) - (len(k0s) - 1) / 2))
