@@ -1,21 +1,29 @@
-"""Run time against the error each speed knob causes in k0(xi).
+"""Run time against the error each speed knob causes in k0(xi) (issue 6).
 
-    python benchmarks/time_vs_error.py [--grains N] [--seeds S] [--knobs a,b] [--out DIR]
+    python benchmarks/time_vs_error.py run    [--grains N] [--seeds S] [--workers W] [--out DIR]
+    python benchmarks/time_vs_error.py report [--out DIR]
 
-A reference (13MB, 1 MPa, k0_init 0.2 and 0.7, global model) is run with tight settings;
-then each knob is varied alone: time-step factor, equilibrium check interval and
-unbalanced-force tolerance, dissolution increment, damping, servo gain, neighbour skin, grain
-count. For each setting: run time and the error in k0(xi) against the reference (RMS over a
-common xi grid, and the final k0), beside the seed-to-seed scatter of the reference (the
-error floor no setting needs to beat). Writes ``DIR/time_vs_error.csv`` and a Pareto plot
-``DIR/time_vs_error.png``; prints the table.
+The reference is the ``paper`` preset (13MB, 1 MPa, global model, k0_init 0.2 and 0.7), run
+for ``--seeds`` seeds: their spread is the seed-to-seed scatter, the error floor no setting
+needs to beat. Each knob is then varied alone from the reference, seed 0: time-step factor,
+equilibrium check interval, unbalanced-force tolerance, checks before equilibrium,
+dissolution increment (dA_early and dA_late scaled together), damping, servo gain, neighbour
+skin, grain count. A candidate ``fast`` set of values (:data:`FAST`) is run for every seed.
+
+``run`` runs the cases still missing (each case resumes from its checkpoint; finished ones are
+read back), ``--workers`` at a time; ``report`` needs only the result files. For each setting
+it gives the run time (preparation + dissolution wall time, and DEM steps, which do not depend
+on machine load) and the error against the reference of the same seed: the RMS difference of
+k0(xi) on a common xi grid and the difference of the final k0. The floor is the same error
+between reference seeds 1..S-1 and seed 0. Writes ``DIR/time_vs_error.csv``, the Markdown
+table ``DIR/time_vs_error.md`` and the Pareto plot ``DIR/time_vs_error.png``.
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import sys
-import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -23,88 +31,199 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from demcore.experiment import run_case  # noqa: E402
+from demcore.experiment import case_name, run_case  # noqa: E402
 from demcore.params import make_case  # noqa: E402
 
-#: the reference: tight settings (fine increments, paper tolerances, 11 checks, no damping)
-REFERENCE = dict(dt_factor=0.3, dA_early=0.02, dA_late=0.05, tol_unbalanced=0.01,
-                 min_checks=11, damping=0.0)
-#: each knob and the values tried (all else at the reference)
+K0_INITS = (0.7, 0.2)
+#: each knob and the values tried, everything else at the reference (the paper's values:
+#: dt_factor 0.6, check_interval 500, tol_unbalanced 0.01, min_checks 11, dA x1 (0.02/0.05),
+#: damping 0, servo_kp 1e-9 m/N, skin_factor 0.1); the order is the order they are run in
 KNOBS = {
-    "dt_factor": [0.45, 0.6, 0.9],
-    "check_interval": [200, 1000],
-    "tol_unbalanced": [0.02, 0.05],
-    "min_checks": [1, 3],
-    "dA_early": [0.05, 0.1, 0.2],
-    "damping": [0.05, 0.2, 0.4],
-    "servo_kp": [3e-9, 1e-8, 3e-8],
-    "skin_factor": [0.05, 0.3],
-    "grains": [],  # filled from --grains: half and double
+    "servo_kp": [1e-8, 3e-8],
+    "damping": [0.2, 0.05],
+    "dA": [5.0, 2.5],
+    "min_checks": [2, 5],
+    "tol_unbalanced": [0.05, 0.02],
+    "dt_factor": [0.9, 0.3],
+    "check_interval": [1000, 250],
+    "skin_factor": [0.3, 0.05],
+    "grains": [0.5, 2.0],  # times --grains
 }
+#: settings slower than the reference, run last
+SLOW = {("dt_factor", 0.3), ("check_interval", 1000), ("grains", 2.0)}
+#: the candidate fast settings: every knob that the table shows within the seed scatter
+FAST = dict(servo_kp=1e-8, damping=0.2, dA_early=0.1, dA_late=0.2, min_checks=2)
 XI = np.linspace(0.0, 1.0, 41)
+PAPER_DA = (0.02, 0.05)
 
 
-def run_one(settings, k0, grains, seed, out):
-    p = make_case("13MB", 1e6, k0, model="global", grains=grains, seed=seed, **settings)
-    t = time.perf_counter()
-    ds = run_case(p, out)
-    return time.perf_counter() - t, ds
+def settings_for(knob, value, grains):
+    """CaseParams overrides of one knob setting (``grains`` is the reference's count)."""
+    if knob == "reference":
+        return dict(grains=grains)
+    if knob == "fast":
+        return dict(grains=grains, **FAST)
+    if knob == "grains":
+        return dict(grains=int(round(value * grains)))
+    if knob == "dA":
+        return dict(grains=grains, dA_early=PAPER_DA[0] * value, dA_late=PAPER_DA[1] * value)
+    return dict(grains=grains, **{knob: value})
+
+
+def jobs(grains, seeds):
+    """(knob, value, k0_init, seed) in the order to run: references and the fast candidate
+    for every seed first, then one knob at a time for both k0_init, the slow settings last."""
+    out = [("reference", "", k0, s) for s in range(seeds) for k0 in K0_INITS]
+    out += [("fast", "", k0, s) for s in range(seeds) for k0 in K0_INITS]
+    knobs = sorted(((k, v) for k, values in KNOBS.items() for v in values),
+                   key=lambda kv: kv in SLOW)
+    return out + [(knob, v, k0, 0) for knob, v in knobs for k0 in K0_INITS]
+
+
+def params_of(job, grains):
+    knob, value, k0, seed = job
+    return make_case("13MB", 1e6, k0, model="global", seed=seed,
+                     **settings_for(knob, value, grains))
+
+
+def _run(job, grains, out):
+    import numba
+
+    numba.set_num_threads(1)
+    run_case(params_of(job, grains), out)
+    return job
+
+
+def run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    todo = [j for j in jobs(args.grains, args.seeds)
+            if not _complete(out / f"{case_name(params_of(j, args.grains))}.nc")]
+    print(f"{len(todo)} cases to run, {args.workers} at a time", flush=True)
+    with ProcessPoolExecutor(args.workers) as pool:
+        futures = [pool.submit(_run, j, args.grains, out) for j in todo]
+        for n, f in enumerate(as_completed(futures), 1):
+            print(f"[{n}/{len(todo)}] done: {f.result()}", flush=True)
+            report(args)
+
+
+def _complete(path):
+    import xarray as xr
+
+    if not path.exists():
+        return False
+    with xr.open_dataset(path) as ds:
+        return ds.attrs.get("status") == "complete"
 
 
 def curve(ds):
-    """k0 on the common xi grid (xi is non-decreasing; interpolate in it)."""
+    """k0 on the common xi grid (xi is non-decreasing; interpolated in it)."""
     xi, k0 = ds.xi.values, ds.k0.values
     xi_u, idx = np.unique(xi, return_index=True)
     return np.interp(XI, xi_u, k0[idx])
 
 
 def errors(ds, ref):
+    """(RMS of k0(xi) - k0_ref(xi) over the grid, final k0 - final k0_ref) [-]."""
     c, r = curve(ds), curve(ref)
     return float(np.sqrt(np.mean((c - r) ** 2))), float(ds.k0[-1] - ref.k0[-1])
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grains", type=int, default=500)
-    ap.add_argument("--seeds", type=int, default=5, help="seeds of the reference scatter")
-    ap.add_argument("--knobs", default=",".join(KNOBS), help="comma-separated knob names")
-    ap.add_argument("--k0", default="0.2,0.7")
-    ap.add_argument("--out", default=str(ROOT / "results" / "time_vs_error"))
-    args = ap.parse_args(argv)
+def cost(ds):
+    """(wall time [s], DEM steps) of a case: preparation a-h plus dissolution."""
+    prep_steps = sum(int(v) for k, v in ds.attrs.items()
+                     if k.startswith("prep_phase_") and k.endswith("_steps"))
+    return (float(ds.attrs["prep_wall_time"]) + float(ds.wall_time[-1]),
+            prep_steps + int(ds.iterations[-1] - ds.iterations[0]))
+
+
+def report(args):
+    """Table, CSV and Pareto plot from the finished cases in ``--out``."""
+    import xarray as xr
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    KNOBS["grains"] = [args.grains // 2, args.grains * 2]
+    done = {}
+    for job in jobs(args.grains, args.seeds):
+        path = out / f"{case_name(params_of(job, args.grains))}.nc"
+        if _complete(path):
+            done[job] = xr.load_dataset(path)
     rows = []
-    for k0 in (float(x) for x in args.k0.split(",")):
-        refs = [run_one(REFERENCE, k0, args.grains, s, out) for s in range(args.seeds)]
-        t_ref, ref = refs[0]
-        scatter = [errors(ds, ref) for _, ds in refs[1:]]
-        rms_floor = float(np.sqrt(np.mean([e[0] ** 2 for e in scatter]))) if scatter else np.nan
-        fin_floor = float(np.std([float(ds.k0[-1]) for _, ds in refs])) if scatter else np.nan
-        rows.append(dict(k0_init=k0, knob="reference", value="", time_s=t_ref, rms=0.0,
-                         final=0.0, rms_seed_floor=rms_floor, final_seed_floor=fin_floor))
-        for knob in args.knobs.split(","):
-            for value in KNOBS[knob]:
-                settings = dict(REFERENCE)
-                grains = args.grains
-                if knob == "grains":
-                    grains = value
-                else:
-                    settings[knob] = value
-                t, ds = run_one(settings, k0, grains, 0, out)
-                rms, fin = errors(ds, ref)
-                rows.append(dict(k0_init=k0, knob=knob, value=value, time_s=t, rms=rms,
-                                 final=fin, rms_seed_floor=rms_floor,
-                                 final_seed_floor=fin_floor))
-                print(f"k0_init {k0}: {knob} = {value}: {t:8.1f} s (x{t_ref / t:.2f}), "
-                      f"RMS {rms:.4f}, final {fin:+.4f} (seed floor RMS {rms_floor:.4f})",
-                      flush=True)
+    for k0 in K0_INITS:
+        refs = [done.get(("reference", "", k0, s)) for s in range(args.seeds)]
+        if refs[0] is None:
+            continue
+        ref = refs[0]
+        scatter = [errors(ds, ref) for ds in refs[1:] if ds is not None]
+        floor = _floor(scatter)
+        t_ref, n_ref = cost(ref)
+        fin_ref = [float(ds.k0[-1]) for ds in refs if ds is not None]
+        rows.append(_row(k0, "reference", "paper", 0, ref, ref, floor, t_ref, n_ref,
+                         n_seeds=len(fin_ref), final_sd=float(np.std(fin_ref, ddof=1))
+                         if len(fin_ref) > 1 else np.nan))
+        fast = [(s, done.get(("fast", "", k0, s)), refs[s]) for s in range(args.seeds)]
+        fast = [(s, f, r) for s, f, r in fast if f is not None and r is not None]
+        if fast:
+            errs = [errors(f, r) for _, f, r in fast]
+            t = np.mean([cost(f)[0] for _, f, _ in fast])
+            tr = np.mean([cost(r)[0] for _, _, r in fast])
+            fin = [float(f.k0[-1]) for _, f, _ in fast]
+            rows.append(dict(k0_init=k0, knob="fast", value=_fast_label(), seeds=len(fast),
+                             time_s=t, speedup=tr / t, steps=np.mean([cost(f)[1] for _, f, _ in fast]),
+                             rms=_floor(errs)[0], final=float(np.mean([e[1] for e in errs])),
+                             final_k0=float(np.mean(fin)), rms_floor=floor[0],
+                             final_floor=floor[1]))
+        for knob, values in KNOBS.items():
+            for v in values:
+                ds = done.get((knob, v, k0, 0))
+                if ds is not None:
+                    rows.append(_row(k0, knob, v, 0, ds, ref, floor, t_ref, n_ref))
+    if not rows:
+        return rows
+    fields = ["k0_init", "knob", "value", "seeds", "time_s", "speedup", "steps", "rms", "final",
+              "final_k0", "rms_floor", "final_floor"]
     with open(out / "time_vs_error.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
+    (out / "time_vs_error.md").write_text(_markdown(rows, fields))
     plot(rows, out / "time_vs_error.png")
-    print(f"table: {out / 'time_vs_error.csv'}")
+    print(_markdown(rows, fields), flush=True)
+    return rows
+
+
+def _floor(errs):
+    """Root-mean-square over seeds of (RMS error, final error)."""
+    if not errs:
+        return (np.nan, np.nan)
+    e = np.asarray(errs)
+    return float(np.sqrt(np.mean(e[:, 0] ** 2))), float(np.sqrt(np.mean(e[:, 1] ** 2)))
+
+
+def _row(k0, knob, value, seed, ds, ref, floor, t_ref, n_ref, **extra):
+    rms, fin = errors(ds, ref)
+    t, n = cost(ds)
+    return dict(k0_init=k0, knob=knob, value=value, seeds=extra.pop("n_seeds", 1), time_s=t,
+                speedup=t_ref / t, steps=n, rms=rms, final=fin, final_k0=float(ds.k0[-1]),
+                rms_floor=floor[0], final_floor=floor[1], **extra)
+
+
+def _fast_label():
+    return " ".join(f"{k}={v:g}" for k, v in FAST.items())
+
+
+def _markdown(rows, fields):
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(fields) + " |", "|" + "---|" * len(fields)]
+    lines += ["| " + " | ".join(fmt(r.get(f, "")) for f in fields) + " |" for r in rows]
+    head = ("Run time against error (13MB, 1 MPa, global). time_s: preparation + dissolution "
+            "wall time [s]; steps: DEM steps; rms: RMS of k0(xi) - k0_ref(xi) over 41 xi; final: "
+            "final k0 - reference final k0 (same seed); *_floor: the same between reference "
+            "seeds (RMS over seeds 1.. against seed 0); fast: mean over seeds.\n\n")
+    return head + "\n".join(lines) + "\n"
 
 
 def plot(rows, path):
@@ -113,17 +232,41 @@ def plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    for knob in sorted({r["knob"] for r in rows}):
-        sel = [r for r in rows if r["knob"] == knob]
-        ax.scatter([r["time_s"] for r in sel], [max(r["rms"], 1e-4) for r in sel], label=knob)
-    floor = np.nanmean([r["rms_seed_floor"] for r in rows])
-    ax.axhline(floor, color="k", ls="--", label="seed scatter (reference)")
-    ax.set(xscale="log", yscale="log", xlabel="run time [s]", ylabel="RMS error of k0(xi) [-]",
-           title="Run time against error, one knob at a time")
-    ax.legend(fontsize=7)
+    fig, axes = plt.subplots(1, len(K0_INITS), figsize=(11, 4.5), sharey=True)
+    for ax, k0 in zip(np.atleast_1d(axes), K0_INITS):
+        sel = [r for r in rows if r["k0_init"] == k0]
+        for knob in dict.fromkeys(r["knob"] for r in sel):
+            pts = [r for r in sel if r["knob"] == knob]
+            ax.scatter([r["time_s"] for r in pts], [max(r["rms"], 1e-3) for r in pts],
+                       label=knob, marker="*" if knob == "fast" else "o",
+                       s=120 if knob == "fast" else 30)
+            for r in pts:
+                if knob not in ("reference", "fast"):
+                    ax.annotate(f"{r['value']:g}", (r["time_s"], max(r["rms"], 1e-3)),
+                                fontsize=6, xytext=(3, 2), textcoords="offset points")
+        floor = [r["rms_floor"] for r in sel if np.isfinite(r["rms_floor"])]
+        if floor:
+            ax.axhline(floor[0], color="k", ls="--", label="seed scatter of the reference")
+        ax.set(xscale="log", yscale="log", xlabel="run time [s]",
+               title=f"k0_init = {k0}")
+    np.atleast_1d(axes)[0].set_ylabel("RMS error of k0(xi) against the reference [-]")
+    np.atleast_1d(axes)[-1].legend(fontsize=7)
+    fig.suptitle("Run time against error, one knob at a time (13MB, 1 MPa, global model; "
+                 "reference at 1e-3 means zero)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("action", choices=("run", "report"))
+    ap.add_argument("--grains", type=int, default=200)
+    ap.add_argument("--seeds", type=int, default=5, help="seeds of the reference scatter")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "results" / "time_vs_error"))
+    args = ap.parse_args(argv)
+    (run if args.action == "run" else report)(args)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,10 @@ Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
 
 - ``NAME.nc``: the results, an xarray Dataset (``io.VARIABLES``), rewritten atomically after
   every snapshot; attribute ``status`` is ``running`` until the last bond is gone;
-- ``NAME.checkpoint.npz``: the full state after the last snapshot (removed at the end), from
-  which the same command resumes a killed case bit for bit;
+- ``NAME.checkpoint.npz``: the full state after the last snapshot, from which the same command
+  resumes a killed case bit for bit; at the end it becomes
+- ``NAME.final.npz``: the state once every bond is gone (:func:`load_state` reads it), for
+  probes of the debonded skeleton;
 - ``PREP.sample.npz``: the prepared sample after step h with its record, shared by every case
   with the same preparation (:func:`sample_name`); ``--from-sample`` starts any case from one;
 - ``vtk/NAME_XXXX.vtk`` every ``vtk_every`` snapshots, if asked.
@@ -57,6 +59,12 @@ def save_sample(path, oedo: Oedometer, record: dict):
     arrays, meta = oedo.sim.state()
     io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
                                           params=oedo.params.to_attrs()))
+
+
+def _save_state(path, oedo: Oedometer, diss: Dissolution, record: dict, n_snapshots: int):
+    arrays, meta = oedo.sim.state()
+    io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
+                                          dissolution=diss.as_meta(), n_snapshots=n_snapshots))
 
 
 def load_state(path, params: CaseParams):
@@ -120,13 +128,11 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         if vtk_every and diss.increments % vtk_every == 0:
             (out / "vtk").mkdir(exist_ok=True)
             write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtk", oedo.sim)
-        arrays, sim_meta = oedo.sim.state()
-        io.save_checkpoint(ckpt, arrays, dict(sim=sim_meta, oedo=_oedo_meta(oedo),
-                                              dissolution=diss.as_meta(), record=record,
-                                              n_snapshots=len(writer.snapshots)))
+        _save_state(ckpt, oedo, diss, record, len(writer.snapshots))
         tell("snapshot", snapshot=snap, increments=diss.increments)
     writer.attrs["status"] = "complete"
     writer.write()
+    _save_state(out / f"{name}.final.npz", oedo, diss, record, len(writer.snapshots))
     ckpt.unlink(missing_ok=True)
     return xr.load_dataset(nc)
 

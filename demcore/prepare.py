@@ -98,8 +98,13 @@ def cement(oedo: Oedometer, rng) -> int:
     return len(chosen)
 
 
-def prepare(params: CaseParams, progress=None) -> tuple[Oedometer, dict]:
-    """Steps a-h; returns the oedometer with the lateral wall fixed and the record."""
+def prepare(params: CaseParams, progress=None, until="h") -> tuple[Oedometer, dict]:
+    """Steps a-h; returns the oedometer with the lateral wall fixed and the record.
+
+    ``until='g'`` stops after the confinement: the sample then lies on its virgin oedometric
+    line (lateral walls fixed since step a), as a probe of the skeleton needs it."""
+    if until not in ("g", "h"):
+        raise ValueError(f"until = {until!r}: give 'g' or 'h'")
     p = params
     rng = np.random.default_rng(p.seed)
     t0 = time.perf_counter()
@@ -132,13 +137,14 @@ def prepare(params: CaseParams, progress=None) -> tuple[Oedometer, dict]:
     oedo.servo(TOP, p.pressure)
     phases.append(oedo.equilibrate("g", progress=progress))
     record["after_g"] = _state(oedo)
-    # h: lateral wall to k0_init P_confinement, then fixed
-    oedo.servo(LATERAL, p.k0_init * p.pressure)
-    phases.append(oedo.equilibrate("h", progress=progress))
-    oedo.servo(LATERAL, None)
-    record["after_h"] = _state(oedo)
     record["n_bond_after_g"] = record["after_g"]["n_bond"]
-    record["n_bond_after_h"] = record["after_h"]["n_bond"]
+    if until == "h":
+        # h: lateral wall to k0_init P_confinement, then fixed
+        oedo.servo(LATERAL, p.k0_init * p.pressure)
+        phases.append(oedo.equilibrate("h", progress=progress))
+        oedo.servo(LATERAL, None)
+        record["after_h"] = _state(oedo)
+        record["n_bond_after_h"] = record["after_h"]["n_bond"]
     record["phases"] = phases
     record["wall_time"] = time.perf_counter() - t0
     return oedo, record

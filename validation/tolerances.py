@@ -33,3 +33,10 @@ CONTACT_DURATION = 0.01
 RESTITUTION = 1e-3
 #: total energy of an undamped frictionless gas over 1e5 steps (brief: 0.1 %).
 ENERGY_DRIFT = 1e-3
+
+#: k0 after full debonding against its prediction from the sample's skeleton (test_theory_dem):
+#: the final k0 of one 200-grain sample scatters by 0.010 from seed to seed (RMS, paper preset,
+#: benchmarks/time_vs_error.py); YADE's incremental shear form makes the softening end 0.015
+#: below the virgin loading it is compared with (measured, issue 4 note). 0.03 is their sum
+#: plus 1.5 sigma; a wrong skeleton ratio (the untreated material's 0.33 for 0.39) misses by 0.05.
+K0_PREDICTION = 0.03

@@ -1,0 +1,83 @@
+"""Probes of the grain skeleton in the oedometer, for the theory of MODEL.md §9 (issue 4).
+
+- :func:`oedometric_ratio`: the incremental ratio d sigma_x / d sigma_z [-] of a change of the
+  vertical stress with the lateral walls fixed (zero lateral strain): the elastic ratio K_el of
+  an unload-reload, or the virgin ratio K0,NC of a loading beyond the largest stress seen.
+- :func:`love_stress`: the Love-Weber stress of the sphere-sphere contacts, optionally of a
+  share of each contact force.
+- :func:`cement_release`: the share of each contact force that the cement holds, i.e. the force
+  a contact would lose if its bond phase vanished at frozen geometry.
+
+Compression positive, stresses [Pa].
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .trackers import LATERAL, TOP
+
+
+def oedometric_ratio(oedo, factor: float, *, min_checks: int = 2, tol_unbalanced=None):
+    """Move the top wall's servo target to ``factor`` times the present sigma_z, the lateral
+    wall fixed, and run to equilibrium.
+
+    Returns ``(K, before, after)``: K = (sigma_x' - sigma_x) / (sigma_z' - sigma_z) [-] from
+    the wall stresses, and the (sigma_x, sigma_z) [Pa] pairs before and after.
+    """
+    if factor <= 0 or factor == 1:
+        raise ValueError(f"factor = {factor!r}: give a positive factor other than 1")
+    walls = oedo.sim.walls
+    if walls.servo[LATERAL]:
+        raise ValueError("the lateral wall is servo-controlled: fix it first (zero lateral strain)")
+    before = walls.stress(LATERAL), walls.stress(TOP)
+    oedo.servo(TOP, factor * before[1])
+    oedo.equilibrate(f"oedometric x{factor:g}", min_checks=min_checks,
+                     tol_unbalanced=tol_unbalanced)
+    after = walls.stress(LATERAL), walls.stress(TOP)
+    return (after[0] - before[0]) / (after[1] - before[1]), before, after
+
+
+def love_stress(sim, normal_share=None, shear_share=None) -> np.ndarray:
+    r"""Love-Weber stress of the real sphere-sphere contacts (3, 3) [Pa], compression positive:
+
+    .. math:: \sigma_{ij} = \frac{1}{V} \sum_c (a_c F^c_n n^c_i + b_c F^c_{s,i})\, l^c_j
+
+    with the branch vector l = x_j - x_i between the grain centres, n along it, V the box
+    volume, and the shares a_c, b_c [-] of the normal and shear force (1 when not given). The
+    wall contacts are left out, so it falls short of the wall stresses by the boundary layer
+    (a few per cent at 200 grains): use it for ratios of stress parts."""
+    g, p = sim.grains, sim.pairs
+    on = p.active != 0
+    a = np.ones(np.count_nonzero(on)) if normal_share is None else normal_share
+    b = np.ones_like(a) if shear_share is None else shear_share
+    branch = g.pos[p.j[on]] - g.pos[p.i[on]]
+    force = (a * p.fn[on])[:, None] * p.normal[on] + b[:, None] * p.fs[on]
+    sigma = np.einsum("ci,cj->ij", force, branch) / float(np.prod(sim.walls.extent()))
+    return 0.5 * (sigma + sigma.T)
+
+
+def cement_release(sim, young, young_untreated: float, mu: float):
+    r"""Shares (a_c, b_c) [-] of each real contact's normal and shear force that the cement
+    holds, for :func:`love_stress`: what the contact loses if its modulus falls from Em to E_u
+    and its bond goes, at frozen geometry.
+
+    With w = (Em - E_u)/Em the cement's share of the contact stiffness (``young``: Em per
+    contact (M,) over the pair table, or a scalar) [Pa]:
+
+    - normal: a = w for a compressive force (F_n = k_n delta falls with k_n), a = 1 for a
+      tensile one (only the bond could hold it);
+    - shear: b = 1 - min(1, mu (1 - w) max(F_n, 0) / |F_s|), the part of the shear force above
+      the Coulomb limit of the softened, unbonded contact (YADE's incremental shear force keeps
+      its value when k_s falls; the limit brings it back).
+    """
+    p = sim.pairs
+    on = p.active != 0
+    e = np.broadcast_to(np.asarray(young, float), (p.m,))[on]
+    w = (e - young_untreated) / e
+    fn = p.fn[on]
+    a = np.where(fn > 0, w, 1.0)
+    fs = np.linalg.norm(p.fs[on], axis=1)
+    cap = mu * (1.0 - w) * np.maximum(fn, 0.0)
+    b = 1.0 - np.minimum(1.0, cap / np.where(fs > 0, fs, np.inf))
+    b[fs == 0] = 0.0
+    return a, b
