@@ -17,8 +17,6 @@ import numpy as np
 from .errors import InstabilityError, OutputError, ParameterError, StateError
 
 DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=200, model="global")
-#: the demo's speed settings (not the paper's): damping, a stiffer servo, coarse increments
-DEMO_SPEED = dict(damping=0.2, servo_kp=1e-8, dA_early=0.1, dA_late=0.2, min_checks=2)
 
 
 def _value(text):
@@ -133,13 +131,13 @@ def _info(args):
 
 
 def _demo(args):
-    from .params import make_case
+    from .params import PRESETS, make_case
 
     params = make_case(DEMO["cementation"], DEMO["pressure"], DEMO["k0_init"],
-                       grains=DEMO["grains"], model=DEMO["model"], **DEMO_SPEED)
+                       grains=DEMO["grains"], model=DEMO["model"], preset="fast")
     print(f"debond demo: {DEMO['cementation']} at {DEMO['pressure']:g} Pa, k0_init "
-          f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model, with speed "
-          f"settings {DEMO_SPEED} (the paper's settings: debond run)")
+          f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model, preset 'fast' "
+          f"{dict(PRESETS['fast'])} (the paper's settings: debond run --preset paper)")
     _run(args, params)
 
 

@@ -44,7 +44,10 @@ PRESETS = MappingProxyType({
     "paper": MappingProxyType({}),
     "script": MappingProxyType({"tol_unbalanced": 0.015, "tol_pressure": 0.005,
                                 "dA_late": 0.1, "dA_switch": 0.90}),
-    "fast": MappingProxyType({}),  # equals 'paper' until a later issue tunes it
+    # benchmarks/time_vs_error.py: each value alone and all together stay within the
+    # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster
+    "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
+                              "dA_late": 0.2, "min_checks": 2}),
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 

@@ -89,7 +89,8 @@ class Study:
 def load_study(path, overrides=None):
     """Read a study file (TOML, module docstring) into a :class:`Study`.
 
-    ``overrides`` (dict, e.g. ``{'grains': 300}``) replace or add values of ``[common]``.
+    ``overrides`` (dict, e.g. ``{'grains': 300}``) replace or add values of ``[common]``;
+    ``preset`` among them replaces the study's preset.
     Raises ParameterError naming the file and the bad key or value.
     """
     path = Path(path)
@@ -100,7 +101,11 @@ def load_study(path, overrides=None):
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"study file '{path}' is not valid TOML: {exc}") from exc
     if overrides:
-        spec = {**spec, "common": {**spec.get("common", {}), **overrides}}
+        overrides = dict(overrides)
+        head = dict(spec.get("study", {}))
+        if "preset" in overrides:
+            head["preset"] = overrides.pop("preset")
+        spec = {**spec, "study": head, "common": {**spec.get("common", {}), **overrides}}
     try:
         return study_from_dict(spec, default_name=path.stem)
     except ParameterError as exc:

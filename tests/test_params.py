@@ -57,6 +57,14 @@ def test_script_preset_changes_only_its_values():
     assert set(PRESETS) == {"paper", "script", "fast"}
 
 
+def test_fast_preset_changes_only_the_speed_knobs():
+    """'fast' changes what benchmarks/time_vs_error.py found within the seed scatter: servo
+    gain, damping, dissolution increments and the number of equilibrium checks."""
+    paper, fast = case(), make_case("13MB", 1e6, 0.7, preset="fast")
+    changed = {f for f in FIELDS if getattr(paper, f) != getattr(fast, f)}
+    assert changed == {"preset", "servo_kp", "damping", "dA_early", "dA_late", "min_checks"}
+
+
 def test_override_wins_over_preset():
     p = make_case("2T", 1e5, 0.2, preset="script", tol_pressure=0.02, grains=500)
     assert (p.tol_pressure, p.tol_unbalanced, p.grains) == (0.02, 0.015, 500)

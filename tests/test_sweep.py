@@ -80,6 +80,8 @@ def test_study_files_parse():
     assert {p.k0_init for p in variants["fabric"]} == {0.4}
     smaller = load_study(STUDIES / "paper.toml", parse_settings(["grains=300"]))
     assert {c.params.grains for c in smaller.cases} == {300}
+    fast = load_study(STUDIES / "paper.toml", parse_settings(["grains=300", "preset=fast"]))
+    assert {(c.params.preset, c.params.servo_kp) for c in fast.cases} == {("fast", 1e-8)}
 
 
 def test_bad_studies_are_refused_naming_the_key(tmp_path):

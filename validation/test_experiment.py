@@ -1,7 +1,7 @@
 """The oedometric debonding experiment on small samples: the attractor of k0 and its two
 mechanisms (MODEL.md §1, §8), bond bookkeeping, resume after a kill.
 
-Samples of 200 grains with test-speed settings (QUICK): local damping 0.2 and a servo gain
+Samples of 200 grains with the fast preset (QUICK): local damping 0.2 and a servo gain
 ten times the paper's let each equilibrium settle in fewer steps; larger dissolution
 increments (0.1 and 0.2 e^m_log instead of 0.02 and 0.05) and 2 equilibrium checks instead
 of 11 make fewer, coarser snapshots. None of them changes what is in equilibrium at a
@@ -17,7 +17,7 @@ from demcore.experiment import run_case, sample_name
 from demcore.params import make_case
 from theory.elastic import k0_elastic_window
 
-QUICK = dict(grains=200, damping=0.2, servo_kp=1e-8, dA_early=0.1, dA_late=0.2, min_checks=2)
+QUICK = dict(grains=200, preset="fast")
 
 
 def case(k0, model, **extra):
