@@ -2,8 +2,8 @@
 
     debond report results/quick            # writes results/quick/report/
 
-The figures (:data:`FIGURES`) and tables (preparation bonds, Mohr-Coulomb check, also as
-CSV) are drawn from :func:`demcore.store.open_study`; each has a caption that says what it
+The figures (:data:`FIGURES`) and tables (the study's findings, preparation bonds,
+Mohr-Coulomb check, also as CSV) are drawn from :func:`demcore.store.open_study`; each has a caption that says what it
 shows and which cases it draws. A figure with no case to draw is a placeholder that says so,
 so the report always has every figure. Matplotlib draws off screen (Figure objects, Agg for
 PNG); no window is opened and no pyplot state is touched.
@@ -23,6 +23,7 @@ from reports.bonds import preparation_table, rupture_modes
 from reports.cases import describe, label, load_runs
 from reports.curves import delta_k0, k0_models, k0_surface, k0_variants, k0_xi, micro_xi
 from reports.fabric_plots import force_extremes, force_polar
+from reports.findings import findings_table
 from reports.stress import failure_table, friction_angle, mohr
 
 FIGURES = (k0_xi, k0_models, k0_variants, micro_xi, k0_surface, delta_k0, force_polar,
@@ -65,7 +66,7 @@ def build_report(directory, out=None, *, phi_deg=None):
         plot.figure.set_layout_engine("none")  # the PDF keeps the layout the PNG computed
         plot.figure.savefig(out / f"{plot.name}.pdf")
         plots.append(plot)
-    tables = [preparation_table(runs), failure_table(runs, phi)]
+    tables = [findings_table(runs), preparation_table(runs), failure_table(runs, phi)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])

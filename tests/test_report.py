@@ -52,11 +52,11 @@ def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     assert "5 of 5 cases lie inside the window. Cases: 5 cases" in page  # k0(xi): global
     assert "RuntimeError: synthetic" in page
     report = tmp_path / "report"
-    for table in ("preparation_bonds", "failure"):
+    for table in ("findings", "preparation_bonds", "failure"):
         assert f'<table id="{table}">' in page and (report / f"{table}.csv").stat().st_size > 0
     rows = (report / "preparation_bonds.csv").read_text().splitlines()
     assert len(rows) == 1 + 10 and rows[1].endswith(",400,390,380,20,5.0")
-    assert page.count("<tr><td>") >= 3 * 10  # two tables and the case list
+    assert page.count("<tr><td>") >= 3 * 10 + 7  # three tables and the case list
 
 
 def test_report_with_missing_cases_has_placeholders(tmp_path, capsys):

@@ -234,5 +234,5 @@ def test_nonfinite_state_names_the_grain():
     """A NaN entering the state stops the run with the grain and the step named."""
     sim = scene([[0, 0, 0], [3 * R, 0, 0]], [R, R])
     sim.grains.vel[1, 0] = np.nan
-    with pytest.raises(InstabilityError, match="grain 1"):
+    with pytest.raises(InstabilityError, match=r"grain 1 \(1 grains\) at step \d+"):
         sim.run(5)
