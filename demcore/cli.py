@@ -183,6 +183,8 @@ def parser():
                        help="numba threads per worker (default: the study's, else 1)")
     sweep.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="override a parameter of every case (e.g. --set grains=300)")
+    sweep.add_argument("--variants", default=None, metavar="NAMES",
+                       help="run only these variants, comma-separated ('base': the grid)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     report = sub.add_parser("report", help="figures and report.html of a sweep's folder")
     report.add_argument("dir", help="the sweep's output folder")

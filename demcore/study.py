@@ -85,6 +85,18 @@ class Study:
     cluster: dict | None = None
     description: str = ""
 
+    def only(self, variants):
+        """The study restricted to the cases of the named variants (``'base'``: the grid),
+        in the order the variants are named."""
+        known = list(dict.fromkeys(case.variant for case in self.cases))
+        unknown = [v for v in variants if v not in known]
+        if unknown:
+            raise ParameterError(f"variants {unknown} are not in study '{self.name}' "
+                                 f"(it has {known})")
+        chosen = [c for c in self.cases if c.variant in variants]
+        return dataclasses.replace(self, cases=tuple(sorted(
+            chosen, key=lambda c: list(variants).index(c.variant))))
+
 
 def load_study(path, overrides=None):
     """Read a study file (TOML, module docstring) into a :class:`Study`.

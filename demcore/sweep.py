@@ -95,11 +95,21 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
                disable=not progress, dynamic_ncols=True)
     pool = _pool(workers, scheduler, study.cluster, threads, len(todo)) if todo else None
     pending = {}
+    # tasks not yet handed to the pool; a prepared sample's cases go to its front, so local
+    # workers finish cases as they go instead of preparing every sample first
+    queue = [task for sample, cases in groups.items()
+             for task in ([("sample", sample, 1)] if sample in unprepared else
+                          [("case", case, 1) for case in cases])]
+    in_flight = 2 * pool.workers if pool is not None and pool.workers else len(queue)
 
     def submit(kind, key, attempt):
         params = groups[key][0].params if kind == "sample" else key.params
         future = pool.submit(_task, runner, params, out, kind == "sample", threads)
         pending[future] = (kind, key, attempt)
+
+    def top_up():
+        while queue and len(pending) < in_flight:
+            submit(*queue.pop(0))
 
     def show():
         done = sum(status.samples[s]["state"] == "complete" for s in unprepared)
@@ -113,10 +123,7 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
         bar.update(len(cases))
 
     try:
-        for sample, cases in groups.items():
-            for task in ([("sample", sample)] if sample in unprepared else
-                         [("case", case) for case in cases]):
-                submit(*task, 1)
+        top_up()
         while pending:
             for future in pool.wait(pending):
                 kind, key, attempt = pending.pop(future)
@@ -126,16 +133,16 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
                     "state": "complete", "wall_time_s": round(future.result(), 3),
                     "error": None, "traceback": None}))
                 if error and attempt < ATTEMPTS:
-                    submit(kind, key, attempt + 1)
+                    queue.insert(0, (kind, key, attempt + 1))
                 elif kind == "sample" and not error:
-                    for case in groups[key]:
-                        submit("case", case, 1)
+                    queue[:0] = [("case", case, 1) for case in groups[key]]
                 elif kind == "sample":
                     finish(groups[key], {"error": f"preparation failed: {error['error']}"})
                 else:
                     finish([key], error)
                 status.write()
                 show()
+            top_up()
     finally:
         bar.close()
         if pool is not None:
@@ -153,6 +160,8 @@ def run_one(params, out_dir, prepare_only):
 def main(args):
     """``debond sweep`` (the CLI's parsed ``args``): run a study and summarise it."""
     study = load_study(args.study, parse_settings(args.set))
+    if args.variants:
+        study = study.only([v.strip() for v in args.variants.split(",")])
     out = args.out or os.path.join("results", study.name)
     print(f"debond sweep: study '{study.name}', {len(study.cases)} cases into {out}")
     result = run_sweep(study, out, workers=args.workers, scheduler=args.scheduler,
@@ -240,6 +249,8 @@ def _pool(workers, scheduler, cluster, threads, n_tasks):
 class _InlinePool:
     """Runs the tasks in this process, one at a time, as they are waited for (workers = 0)."""
 
+    workers = 1
+
     def __init__(self):
         self.queue = {}
 
@@ -290,6 +301,8 @@ class _ProcessPool:
 
 class _DaskPool:
     """Tasks on dask.distributed: a scheduler's address, or a cluster of ``[cluster]``."""
+
+    workers = None  # the scheduler spreads every task: hand it all of them
 
     def __init__(self, scheduler, cluster, workers):
         distributed = _require("distributed", "dask[distributed]",

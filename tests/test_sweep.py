@@ -80,6 +80,10 @@ def test_study_files_parse():
     assert {p.k0_init for p in variants["fabric"]} == {0.4}
     smaller = load_study(STUDIES / "paper.toml", parse_settings(["grains=300"]))
     assert {c.params.grains for c in smaller.cases} == {300}
+    part = paper.only(["p_c", BASE])
+    assert [c.variant for c in part.cases] == ["p_c"] * 9 + [BASE] * 45
+    with pytest.raises(ParameterError, match=r"variants \['pc'\] are not in study 'paper'"):
+        paper.only(["pc"])
     fast = load_study(STUDIES / "paper.toml", parse_settings(["grains=300", "preset=fast"]))
     assert {(c.params.preset, c.params.servo_kp) for c in fast.cases} == {("fast", 1e-8)}
 
@@ -189,6 +193,8 @@ def test_cli_sweep(tmp_path, monkeypatch, capsys):
     assert len(list(out.glob("*.nc"))) == 2
     assert cli.main(["sweep", str(study), "--out", str(out), "--workers", "-1"]) == 2
     assert "workers = -1" in capsys.readouterr().err
+    assert cli.main(["sweep", str(study), "--out", str(out), "--variants", "E1000"]) == 2
+    assert "variants ['E1000'] are not in study" in capsys.readouterr().err
 
 
 def test_dask_is_needed_only_for_a_scheduler_or_cluster(tmp_path):
