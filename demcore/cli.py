@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 
@@ -207,8 +208,15 @@ def _report(args):
     report_main(args)
 
 
+def _terminated(signum, frame):
+    """SIGTERM (a batch system's stop, ``kill``) ends a run like Ctrl-C: workers stopped,
+    the last snapshot kept."""
+    raise KeyboardInterrupt
+
+
 def main(argv=None):
     args = parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep,
          "report": _report}[args.command](args)

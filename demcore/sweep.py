@@ -296,6 +296,10 @@ class _ProcessPool:
                                        return_when=concurrent.futures.FIRST_COMPLETED).done
 
     def close(self, wait):
+        if not wait:  # interrupted: stop the running cases too (they resume from checkpoints)
+            processes = getattr(self.pool, "_processes", None) or {}
+            for process in list(processes.values()):
+                process.terminate()
         self.pool.shutdown(wait=wait, cancel_futures=True)
 
 

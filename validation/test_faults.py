@@ -4,6 +4,7 @@
   and a message that names the parameter and its allowed range.
 - A case killed with SIGKILL during dissolution resumes when the same command is run again
   and ends with exactly the result of an uninterrupted run (one thread, same seed).
+- A sweep stopped with SIGTERM stops its worker processes too, and says how to resume.
 """
 import os
 import signal
@@ -96,3 +97,35 @@ def test_sigkill_during_dissolution_then_resume(tmp_path):
         if name != "wall_time":
             np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
     assert not list(cut_dir.glob("*.checkpoint.npz"))
+
+
+def test_sigterm_stops_a_sweep_and_its_workers(tmp_path):
+    """SIGTERM to ``debond sweep`` while a worker computes: exit status 130 with the resume
+    hint, and no worker process left running (none would keep writing to the folder)."""
+    study = tmp_path / "one.toml"
+    study.write_text('[grid]\ncementation = ["13MB"]\npressure = [1e6]\nk0_init = [0.7]\n'
+                     '[common]\ngrains = 200\n')
+    proc = subprocess.Popen([sys.executable, "-m", "demcore.cli", "sweep", str(study), "--out",
+                             str(tmp_path / "out"), "--workers", "1", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline, children = time.time() + 120, []
+    while time.time() < deadline and not children:
+        time.sleep(0.5)
+        found = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+        children = [int(pid) for pid in found.stdout.split()]
+    assert children, "the sweep started no worker"
+    time.sleep(3)  # the worker is computing
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "resume" in err
+    time.sleep(1)
+    assert not [pid for pid in children if _running(pid)]
+
+
+def _running(pid):
+    """The process exists and is not a zombie (an exited child nobody has reaped yet)."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            return not any(line.startswith("State:") and "Z" in line for line in fh)
+    except FileNotFoundError:
+        return False
