@@ -170,6 +170,8 @@ def report(args):
             rows.append(dict(k0_init=k0, knob="fast", value=_fast_label(), seeds=len(fast),
                              time_s=t, speedup=tr / t, steps=np.mean([cost(f)[1] for _, f, _ in fast]),
                              rms=_floor(errs)[0], final=float(np.mean([e[1] for e in errs])),
+                             final_se=float(np.std([e[1] for e in errs], ddof=1)
+                                            / np.sqrt(len(errs))) if len(errs) > 1 else np.nan,
                              final_k0=float(np.mean(fin)), rms_floor=floor[0],
                              final_floor=floor[1]))
         for knob, values in KNOBS.items():
@@ -180,7 +182,7 @@ def report(args):
     if not rows:
         return rows
     fields = ["k0_init", "knob", "value", "seeds", "time_s", "speedup", "steps", "rms", "final",
-              "final_k0", "rms_floor", "final_floor"]
+              "final_se", "final_k0", "rms_floor", "final_floor"]
     with open(out / "time_vs_error.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         w.writeheader()
@@ -222,7 +224,9 @@ def _markdown(rows, fields):
     head = ("Run time against error (13MB, 1 MPa, global). time_s: preparation + dissolution "
             "wall time [s]; steps: DEM steps; rms: RMS of k0(xi) - k0_ref(xi) over 41 xi; final: "
             "final k0 - reference final k0 (same seed); *_floor: the same between reference "
-            "seeds (RMS over seeds 1.. against seed 0); fast: mean over seeds.\n\n")
+            "seeds (RMS over seeds 1.. against seed 0); fast: RMS (rms) and mean (final, with its "
+            "standard error final_se) over the seeds, each seed against the reference of the "
+            "same seed.\n\n")
     return head + "\n".join(lines) + "\n"
 
 
