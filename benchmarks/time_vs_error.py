@@ -45,7 +45,7 @@ KNOBS = {
     "min_checks": [2, 5],
     "tol_unbalanced": [0.05, 0.02],
     "dt_factor": [0.9, 0.3],
-    "check_interval": [1000, 250],
+    "check_interval": [250, 1000],
     "skin_factor": [0.3, 0.05],
     "grains": [0.5, 2.0],  # times --grains
 }
@@ -71,13 +71,15 @@ def settings_for(knob, value, grains):
 
 
 def jobs(grains, seeds):
-    """(knob, value, k0_init, seed) in the order to run: references and the fast candidate
-    for every seed first, then one knob at a time for both k0_init, the slow settings last."""
+    """(knob, value, k0_init, seed) in the order to run: references and the fast preset for
+    every seed first, then the first value of every knob (k0_init 0.7, then 0.2), then the
+    second values, the settings slower than the reference last."""
     out = [("reference", "", k0, s) for s in range(seeds) for k0 in K0_INITS]
     out += [("fast", "", k0, s) for s in range(seeds) for k0 in K0_INITS]
-    knobs = sorted(((k, v) for k, values in KNOBS.items() for v in values),
-                   key=lambda kv: kv in SLOW)
-    return out + [(knob, v, k0, 0) for knob, v in knobs for k0 in K0_INITS]
+    for rank in range(max(map(len, KNOBS.values()))):
+        out += [(knob, values[rank], k0, 0) for k0 in K0_INITS for knob, values in KNOBS.items()
+                if rank < len(values) and (knob, values[rank]) not in SLOW]
+    return out + [(knob, v, k0, 0) for knob, v in sorted(SLOW) for k0 in K0_INITS]
 
 
 def params_of(job, grains):
@@ -169,6 +171,8 @@ def report(args):
             fin = [float(f.k0[-1]) for _, f, _ in fast]
             rows.append(dict(k0_init=k0, knob="fast", value=_fast_label(), seeds=len(fast),
                              time_s=t, speedup=tr / t, steps=np.mean([cost(f)[1] for _, f, _ in fast]),
+                             step_ratio=np.mean([cost(r)[1] for _, _, r in fast])
+                             / np.mean([cost(f)[1] for _, f, _ in fast]),
                              rms=_floor(errs)[0], final=float(np.mean([e[1] for e in errs])),
                              final_se=float(np.std([e[1] for e in errs], ddof=1)
                                             / np.sqrt(len(errs))) if len(errs) > 1 else np.nan,
@@ -181,7 +185,8 @@ def report(args):
                     rows.append(_row(k0, knob, v, 0, ds, ref, floor, t_ref, n_ref))
     if not rows:
         return rows
-    fields = ["k0_init", "knob", "value", "seeds", "time_s", "speedup", "steps", "rms", "final",
+    fields = ["k0_init", "knob", "value", "seeds", "time_s", "speedup", "steps", "step_ratio",
+              "rms", "final",
               "final_se", "final_k0", "rms_floor", "final_floor"]
     with open(out / "time_vs_error.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
@@ -205,7 +210,8 @@ def _row(k0, knob, value, seed, ds, ref, floor, t_ref, n_ref, **extra):
     rms, fin = errors(ds, ref)
     t, n = cost(ds)
     return dict(k0_init=k0, knob=knob, value=value, seeds=extra.pop("n_seeds", 1), time_s=t,
-                speedup=t_ref / t, steps=n, rms=rms, final=fin, final_k0=float(ds.k0[-1]),
+                speedup=t_ref / t, steps=n, step_ratio=n_ref / n, rms=rms, final=fin,
+                final_k0=float(ds.k0[-1]),
                 rms_floor=floor[0], final_floor=floor[1], **extra)
 
 
@@ -222,7 +228,9 @@ def _markdown(rows, fields):
     lines = ["| " + " | ".join(fields) + " |", "|" + "---|" * len(fields)]
     lines += ["| " + " | ".join(fmt(r.get(f, "")) for f in fields) + " |" for r in rows]
     head = ("Run time against error (13MB, 1 MPa, global). time_s: preparation + dissolution "
-            "wall time [s]; steps: DEM steps; rms: RMS of k0(xi) - k0_ref(xi) over 41 xi; final: "
+            "wall time [s], speedup: the reference's over it (both on a shared machine, so "
+            "noisy); steps: DEM steps, step_ratio: the reference's over it (load-independent, "
+            "but blind to the cost per step, which grows with the grains); rms: RMS of k0(xi) - k0_ref(xi) over 41 xi; final: "
             "final k0 - reference final k0 (same seed); *_floor: the same between reference "
             "seeds (RMS over seeds 1.. against seed 0); fast: RMS (rms) and mean (final, with its "
             "standard error final_se) over the seeds, each seed against the reference of the "
