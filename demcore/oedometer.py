@@ -26,6 +26,19 @@ from .trackers import LATERAL, TOP, unbalanced_force
 
 #: equilibrium checks after which a phase that has not converged is stopped with a diagnosis
 MAX_CHECKS = 5000
+#: checks without progress toward a servo target (the sample static) after which the target
+#: is declared out of reach: a slow servo still gains every check, a flowing packing does not
+STALL_CHECKS = 100
+#: the least relative gain on the best servo error over STALL_CHECKS that counts as progress
+STALL_GAIN = 0.01
+
+
+def stalled(errors, window=STALL_CHECKS, gain=STALL_GAIN) -> bool:
+    """True when the best of the last ``window`` servo errors is no better, by the fraction
+    ``gain``, than the best before them (``errors``: one per check, relative, >= 0)."""
+    if len(errors) <= window:
+        return False
+    return min(errors[-window:]) > (1.0 - gain) * min(errors[:-window])
 
 
 class Oedometer:
@@ -112,6 +125,24 @@ class Oedometer:
                 ok &= abs(w.stress(wall) / w.target[wall] - 1.0) < self.params.tol_pressure
         return bool(ok), unb
 
+    def servo_error(self) -> float:
+        """Largest |sigma / target - 1| [-] over the servo-controlled walls (0 if none)."""
+        w = self.sim.walls
+        return max((abs(w.stress(k) / w.target[k] - 1.0) for k in (TOP, LATERAL)
+                    if w.servo[k]), default=0.0)
+
+    def _out_of_reach(self, phase, steps):
+        w = self.sim.walls
+        sx, sz = w.stress(LATERAL), w.stress(TOP)
+        walls = ", ".join(f"{name} {w.stress(k):.4g} Pa for a target of {w.target[k]:.4g} Pa"
+                          for k, name in ((TOP, "sigma_z"), (LATERAL, "sigma_x"))
+                          if w.servo[k])
+        return (f"phase '{phase}': the servo target is out of reach: {walls}, no closer in "
+                f"the last {STALL_CHECKS} checks ({steps} steps) while the sample is static "
+                f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
+                f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
+                f"cannot be reached (MODEL.md §5 h)")
+
     def equilibrate(self, phase: str, *, min_checks: int = 1, tol_unbalanced=None,
                     progress=None) -> dict:
         """Run until the DEM steady state (at least ``min_checks`` checks); return the record
@@ -119,6 +150,7 @@ class Oedometer:
         p, sim = self.params, self.sim
         tol = p.tol_unbalanced if tol_unbalanced is None else tol_unbalanced
         start, t0 = sim.step, time.perf_counter()
+        errors = []
         for check in range(1, MAX_CHECKS + 1):
             self.advance(p.check_interval)
             ok, unb = self.is_balanced(tol)
@@ -126,6 +158,9 @@ class Oedometer:
                 progress(phase, check, unb)
             if ok and check >= min_checks:
                 break
+            errors.append(self.servo_error())
+            if unb < tol and stalled(errors):
+                raise StateError(self._out_of_reach(phase, sim.step - start))
         else:
             sx, sz = sim.walls.stress(LATERAL), sim.walls.stress(TOP)
             raise StateError(
