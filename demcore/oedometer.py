@@ -141,7 +141,9 @@ class Oedometer:
                 f"the last {STALL_CHECKS} checks ({steps} steps) while the sample is static "
                 f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
                 f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
-                f"cannot be reached (MODEL.md §5 h)")
+                f"cannot be reached (MODEL.md §5 h)"
+                + (f"; {self.sim.bonds.count(INTACT)} of the {self.n_bond_f} bonds made at f "
+                   f"are intact" if self.cemented else ""))
 
     def equilibrate(self, phase: str, *, min_checks: int = 1, tol_unbalanced=None,
                     progress=None) -> dict:
