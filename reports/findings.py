@@ -6,6 +6,8 @@ stated in each row; the thresholds are a few times the seed-to-seed scatter of t
 at 200 grains (0.010-0.020, benchmarks/time_vs_error.py), so that a difference called real is
 not noise.
 """
+import re
+
 import numpy as np
 
 from demcore.params import CEMENTATIONS
@@ -22,13 +24,16 @@ STAYS = 0.1
 #: a spread of the final k0 over p_c called 'barely matters' (2.5x the seed scatter)
 BARELY = 0.05
 NOT_IN_STUDY = "not in study"
+_OUT_OF_REACH = re.compile(r"out of reach.*; (\d+) of the (\d+) bonds made at f are intact")
 
 
-def findings_table(runs):
-    """The §8 findings against the sweep's complete runs, as a report table."""
+def findings_table(runs, failures=None):
+    """The §8 findings against the sweep's complete runs (and its failed cases, ``{name:
+    error}`` from sweep_status.json, where a finding is about failing), as a report table."""
     done = [r for r in runs if str(r.data["status"].item()) == "complete"]
-    rows = [f(done) for f in (_window, _constant, _p_c, _light, _preparation_loss,
-                              _coordination, _duration)]
+    rows = [f(done) for f in (_window, _constant, _p_c, _light)]
+    rows.append(_preparation_loss(done, failures or {}))
+    rows += [f(done) for f in (_coordination, _duration)]
     caption = ("The study's findings (MODEL.md section 8) measured on this sweep: each row says "
                "what was measured and the criterion of its verdict. Complete cases only.")
     return Table("findings", f"{caption} Cases: {describe(done)}.",
@@ -112,19 +117,25 @@ def _light(runs):
         f" ({positive} of {len(diffs)} groups positive; criterion: all)")
 
 
-def _preparation_loss(runs):
+def _preparation_loss(runs, failures):
+    """From the preparation record of the complete cases, or from the diagnosis of a case
+    whose step h found k0_init out of reach (demcore.oedometer: it counts the intact bonds)."""
     text = "light cementations at 10 MPa and k0_init 0.2 lose their bonds during preparation"
-    chosen = select(main_runs(runs), pressure=1e7, k0_init=0.2, cementation=LIGHT)
-    if not chosen:
-        return text, "needs 2T or 2MB at 10 MPa, k0_init 0.2", NOT_IN_STUDY
     shares = []
-    for r in chosen:
+    for r in select(main_runs(runs), pressure=1e7, k0_init=0.2, cementation=LIGHT):
         made, left = _number(r.data, "prep_n_bond_cementation"), _number(r.data,
                                                                           "prep_n_bond_after_h")
         if made:
             shares.append((r.cementation, 1.0 - left / made))
+    for name, error in failures.items():
+        cementation = name.split("_")[0]
+        found = _OUT_OF_REACH.search(error)
+        if (cementation in LIGHT and name.startswith(f"{cementation}_P1e+07_k0.2_global_")
+                and found and int(found[2])):
+            shares.append((f"{cementation} (step h: k0_init out of reach)",
+                           1.0 - int(found[1]) / int(found[2])))
     if not shares:
-        return text, "no bonds made at step f", NOT_IN_STUDY
+        return text, "needs 2T or 2MB at 10 MPa, k0_init 0.2, with bonds made at f", NOT_IN_STUDY
     measured = "; ".join(f"{c}: {100 * s:.0f} % of the bonds broken in g-h" for c, s in shares)
     ok = all(s > 0.5 for _, s in shares)
     return text, measured, ("yes" if ok else "no") + " (criterion: most, > 50 %, in every case)"

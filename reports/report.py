@@ -66,11 +66,12 @@ def build_report(directory, out=None, *, phi_deg=None):
         plot.figure.set_layout_engine("none")  # the PDF keeps the layout the PNG computed
         plot.figure.savefig(out / f"{plot.name}.pdf")
         plots.append(plot)
-    tables = [findings_table(runs), preparation_table(runs), failure_table(runs, phi)]
+    failures = _failures(Path(directory) / STATUS_FILE)
+    tables = [findings_table(runs, failures), preparation_table(runs), failure_table(runs, phi)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])
-    page = _page(study, runs, plots, tables, _failures(Path(directory) / STATUS_FILE))
+    page = _page(study, runs, plots, tables, failures)
     target = out / "report.html"
     io._atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
     return target

@@ -50,3 +50,12 @@ def test_p_c_light_preparation_coordination_duration():
     fast = [run(c, surface=1e-3 / CEMENTATIONS[c].young) for c in ("2T", "11BB", "13MB")]
     assert findings_table(fast).rows[6][2].startswith("no")
     assert findings_table([run("2T", 1e7, 0.2, made=100, left=80)]).rows[4][2].startswith("no")
+
+
+def test_preparation_loss_read_from_an_out_of_reach_failure():
+    """A light case whose step h stopped (k0_init out of reach) counts with the bonds its
+    diagnosis names."""
+    error = ("StateError: phase 'h': the servo target is out of reach: sigma_x 3.1e+06 Pa ...; "
+             "12 of the 400 bonds made at f are intact")
+    rows = findings_table([], {"2T_P1e+07_k0.2_global_N200_s0_fast_x": error}).rows
+    assert "97 %" in rows[4][1] and rows[4][2].startswith("yes")
