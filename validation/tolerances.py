@@ -35,8 +35,9 @@ RESTITUTION = 1e-3
 ENERGY_DRIFT = 1e-3
 
 #: k0 after full debonding against its prediction from the sample's skeleton (test_theory_dem):
-#: the final k0 of one 200-grain sample scatters by 0.010 from seed to seed (RMS, paper preset,
-#: benchmarks/time_vs_error.py); YADE's incremental shear form makes the softening end 0.015
-#: below the virgin loading it is compared with (measured, issue 4 note). 0.03 is their sum
-#: plus 1.5 sigma; a wrong skeleton ratio (the untreated material's 0.33 for 0.39) misses by 0.05.
+#: YADE's incremental shear form makes the softening end 0.015 below the virgin loading it is
+#: compared with (measured, docs/theory.md §5), and the final k0 of one 200-grain sample
+#: scatters by 0.005 from seed to seed (0.007 RMS between two seeds, paper preset, 5 seeds,
+#: benchmarks/time_vs_error.py). 0.03 is the first plus three times the second; the wrong
+#: skeleton (the untreated material's K0,NC of 0.33 for 0.40) misses by 0.05.
 K0_PREDICTION = 0.03
