@@ -174,5 +174,8 @@ def _duration(runs):
 
 
 def _spearman(x, y):
-    rx, ry = (np.argsort(np.argsort(v)).astype(float) for v in (x, y))
-    return float(np.corrcoef(rx, ry)[0, 1])
+    """Spearman's rank correlation 1 - 6 sum d^2 / (n (n^2 - 1)) (no ties), exact in floats
+    for small n: one swap of neighbours among five gives 0.9, not 0.8999..."""
+    rx, ry = (np.argsort(np.argsort(v)) for v in (x, y))
+    n = len(rx)
+    return 1.0 - 6.0 * float(np.sum((rx - ry) ** 2)) / (n * (n * n - 1))

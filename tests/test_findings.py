@@ -47,6 +47,8 @@ def test_p_c_light_preparation_coordination_duration():
     slow = [run(c, surface=CEMENTATIONS[c].young * 1e-18) for c in ("2T", "11BB", "13MB")]
     rows = findings_table(p_c + light + loss + rising + slow).rows
     assert [r[2].split()[0] for r in rows[2:]] == ["yes"] * 5, rows
+    swapped = [run(c, surface=s) for c, s in zip(list(CEMENTATIONS)[1:], (1, 2, 3, 5, 4))]
+    assert findings_table(swapped).rows[6][2].startswith("yes")  # rank correlation 0.9
     fast = [run(c, surface=1e-3 / CEMENTATIONS[c].young) for c in ("2T", "11BB", "13MB")]
     assert findings_table(fast).rows[6][2].startswith("no")
     assert findings_table([run("2T", 1e7, 0.2, made=100, left=80)]).rows[4][2].startswith("no")
