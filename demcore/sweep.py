@@ -217,10 +217,11 @@ class _Status:
     def __init__(self, path, study):
         self.path, self.study = path, study.name
         self.cases, self.samples = {}, {}
-        try:  # a previous run's record of a case is kept and updated
-            self.previous = json.loads(path.read_text()).get("cases", {})
+        try:  # a previous run's records are kept (other variants' too) and updated
+            old = json.loads(path.read_text())
+            self.previous, self.previous_samples = old.get("cases", {}), old.get("samples", {})
         except (OSError, ValueError, AttributeError):
-            self.previous = {}
+            self.previous, self.previous_samples = {}, {}
 
     def case(self, case, **fields):
         entry = self.cases.setdefault(case.name, {
@@ -233,8 +234,9 @@ class _Status:
 
     def write(self):
         now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        text = json.dumps({"study": self.study, "updated": now, "cases": self.cases,
-                           "samples": self.samples}, indent=1)
+        text = json.dumps({"study": self.study, "updated": now,
+                           "cases": {**self.previous, **self.cases},
+                           "samples": {**self.previous_samples, **self.samples}}, indent=1)
         io._atomic_write(self.path, lambda tmp: tmp.write_text(text))
 
 

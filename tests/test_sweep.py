@@ -144,6 +144,17 @@ def test_interrupted_sweep_resumes_without_redoing_finished_cases(tmp_path):
     assert len(again.skipped) == 4 and len(calls(tmp_path, "case")) == len(first) + 2
 
 
+def test_part_of_a_study_keeps_the_other_parts_records(tmp_path):
+    """A second sweep into the same folder with other cases (e.g. --variants) adds its
+    records to sweep_status.json; the first run's failure stays recorded."""
+    run_sweep(small_study(seed=[FAIL_SEED]), tmp_path, workers=0, runner=fake_runner,
+              progress=False)
+    run_sweep(small_study(seed=[0]), tmp_path, workers=0, runner=fake_runner, progress=False)
+    states = [e["state"] for e in json.loads((tmp_path / STATUS_FILE).read_text())["cases"]
+              .values()]
+    assert sorted(states) == ["complete"] * 4 + ["failed"] * 4
+
+
 def test_failing_case_is_retried_once_then_recorded_while_the_rest_complete(tmp_path):
     study = small_study(seed=[0, FAIL_SEED])
     result = run_sweep(study, tmp_path, workers=2, runner=fake_runner, progress=False)
