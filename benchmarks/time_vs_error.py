@@ -158,31 +158,17 @@ def report(args):
         scatter = [errors(ds, ref) for ds in refs[1:] if ds is not None]
         floor = _floor(scatter)
         t_ref, n_ref = cost(ref)
-        fin_ref = [float(ds.k0[-1]) for ds in refs if ds is not None]
-        rows.append(_row(k0, "reference", "paper", 0, ref, ref, floor, t_ref, n_ref,
-                         n_seeds=len(fin_ref), final_sd=float(np.std(fin_ref, ddof=1))
-                         if len(fin_ref) > 1 else np.nan))
-        fast = [(s, done.get(("fast", "", k0, s)), refs[s]) for s in range(args.seeds)]
-        fast = [(s, f, r) for s, f, r in fast if f is not None and r is not None]
-        if fast:
-            errs = [errors(f, r) for _, f, r in fast]
-            t = np.mean([cost(f)[0] for _, f, _ in fast])
-            tr = np.mean([cost(r)[0] for _, _, r in fast])
-            fin = [float(f.k0[-1]) for _, f, _ in fast]
-            rows.append(dict(k0_init=k0, knob="fast", value=_fast_label(), seeds=len(fast),
-                             time_s=t, speedup=tr / t, steps=np.mean([cost(f)[1] for _, f, _ in fast]),
-                             step_ratio=np.mean([cost(r)[1] for _, _, r in fast])
-                             / np.mean([cost(f)[1] for _, f, _ in fast]),
-                             rms=_floor(errs)[0], final=float(np.mean([e[1] for e in errs])),
-                             final_se=float(np.std([e[1] for e in errs], ddof=1)
-                                            / np.sqrt(len(errs))) if len(errs) > 1 else np.nan,
-                             final_k0=float(np.mean(fin)), rms_floor=floor[0],
-                             final_floor=floor[1]))
+        n_refs = sum(ds is not None for ds in refs)
+        rows.append(_row(k0, "reference", "paper", ref, ref, floor, t_ref, n_ref, seeds=n_refs))
+        pairs = [(f, r) for f, r in ((done.get(("fast", "", k0, s)), refs[s])
+                                     for s in range(args.seeds)) if f is not None and r is not None]
+        if pairs:
+            rows.append(_fast_row(k0, pairs, floor))
         for knob, values in KNOBS.items():
             for v in values:
                 ds = done.get((knob, v, k0, 0))
                 if ds is not None:
-                    rows.append(_row(k0, knob, v, 0, ds, ref, floor, t_ref, n_ref))
+                    rows.append(_row(k0, knob, v, ds, ref, floor, t_ref, n_ref))
     if not rows:
         return rows
     fields = ["k0_init", "knob", "value", "seeds", "time_s", "speedup", "steps", "step_ratio",
@@ -200,19 +186,32 @@ def report(args):
 
 def _floor(errs):
     """Root-mean-square over seeds of (RMS error, final error)."""
-    if not errs:
+    if len(errs) == 0:
         return (np.nan, np.nan)
     e = np.asarray(errs)
     return float(np.sqrt(np.mean(e[:, 0] ** 2))), float(np.sqrt(np.mean(e[:, 1] ** 2)))
 
 
-def _row(k0, knob, value, seed, ds, ref, floor, t_ref, n_ref, **extra):
+def _row(k0, knob, value, ds, ref, floor, t_ref, n_ref, seeds=1):
+    """One setting (seed 0) against the reference of seed 0."""
     rms, fin = errors(ds, ref)
     t, n = cost(ds)
-    return dict(k0_init=k0, knob=knob, value=value, seeds=extra.pop("n_seeds", 1), time_s=t,
-                speedup=t_ref / t, steps=n, step_ratio=n_ref / n, rms=rms, final=fin,
-                final_k0=float(ds.k0[-1]),
-                rms_floor=floor[0], final_floor=floor[1], **extra)
+    return dict(k0_init=k0, knob=knob, value=value, seeds=seeds, time_s=t, speedup=t_ref / t,
+                steps=n, step_ratio=n_ref / n, rms=rms, final=fin, final_k0=float(ds.k0[-1]),
+                rms_floor=floor[0], final_floor=floor[1])
+
+
+def _fast_row(k0, pairs, floor):
+    """The fast preset over seeds, each (fast, reference) pair of one seed: RMS over seeds of
+    the RMS error, mean final difference and its standard error, mean costs."""
+    errs = np.array([errors(f, r) for f, r in pairs])
+    (t, n), (t_ref, n_ref) = (np.mean([cost(ds) for ds in side], axis=0) for side in zip(*pairs))
+    final_se = errs[:, 1].std(ddof=1) / np.sqrt(len(errs)) if len(errs) > 1 else np.nan
+    return dict(k0_init=k0, knob="fast", value=_fast_label(), seeds=len(pairs), time_s=t,
+                speedup=t_ref / t, steps=n, step_ratio=n_ref / n, rms=_floor(errs)[0],
+                final=float(errs[:, 1].mean()), final_se=float(final_se),
+                final_k0=float(np.mean([float(f.k0[-1]) for f, _ in pairs])),
+                rms_floor=floor[0], final_floor=floor[1])
 
 
 def _fast_label():

@@ -117,13 +117,8 @@ class Oedometer:
     def is_balanced(self, tol_unbalanced: float) -> tuple[bool, float]:
         """(in equilibrium, unbalanced force): unbalanced below tolerance and every servo wall
         within tol_pressure of its target."""
-        w = self.sim.walls
         unb = unbalanced_force(self.sim)
-        ok = unb < tol_unbalanced
-        for wall in (TOP, LATERAL):
-            if w.servo[wall]:
-                ok &= abs(w.stress(wall) / w.target[wall] - 1.0) < self.params.tol_pressure
-        return bool(ok), unb
+        return bool(unb < tol_unbalanced and self.servo_error() < self.params.tol_pressure), unb
 
     def servo_error(self) -> float:
         """Largest |sigma / target - 1| [-] over the servo-controlled walls (0 if none)."""

@@ -78,6 +78,5 @@ def cement_release(sim, young, young_untreated: float, mu: float):
     a = np.where(fn > 0, w, 1.0)
     fs = np.linalg.norm(p.fs[on], axis=1)
     cap = mu * (1.0 - w) * np.maximum(fn, 0.0)
-    b = 1.0 - np.minimum(1.0, cap / np.where(fs > 0, fs, np.inf))
-    b[fs == 0] = 0.0
+    b = np.where(fs > cap, 1.0 - cap / np.where(fs > 0, fs, 1.0), 0.0)
     return a, b
