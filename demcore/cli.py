@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from .errors import InstabilityError, OutputError, ParameterError, StateError
+from .errors import InstabilityError, OutputError, ParameterError, PhysicalStop, StateError
 
 DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=200, model="global")
 
@@ -220,6 +220,9 @@ def main(argv=None):
     try:
         {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep,
          "report": _report}[args.command](args)
+    except PhysicalStop as exc:  # an outcome of the physics, not a failure of the code
+        print(f"debond: stopped: {exc.reason}: {exc}", file=sys.stderr)
+        return 3
     except (ParameterError, StateError, OutputError, InstabilityError) as exc:
         print(f"debond: error: {exc}", file=sys.stderr)
         return 2

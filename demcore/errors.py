@@ -15,3 +15,16 @@ class StateError(RuntimeError):
 
 class OutputError(OSError):
     """An output location that cannot be written."""
+
+
+class PhysicalStop(StateError):
+    """A true physical stop: the case cannot go on as asked, and that is its outcome, not a
+    failure of the code (a k0_init beyond what the packing holds). ``reason`` is a short
+    name, ``fields`` the numbers behind it (plain floats and ints), the message says both."""
+
+    def __init__(self, message, reason, fields):
+        super().__init__(message)
+        self.reason, self.fields = reason, dict(fields)
+
+    def __reduce__(self):  # keep reason and fields across worker processes
+        return type(self), (str(self), self.reason, self.fields)

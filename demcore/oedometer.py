@@ -18,14 +18,16 @@ import time
 
 import numpy as np
 
-from .errors import StateError
+from .errors import PhysicalStop, StateError
 from .motion import pwave_timestep
 from .params import CaseParams
 from .state import INTACT
 from .trackers import LATERAL, TOP, unbalanced_force
 
-#: equilibrium checks after which a phase that has not converged is stopped with a diagnosis
-MAX_CHECKS = 5000
+#: DEM steps after which a phase that has not converged is stopped with a diagnosis (5000
+#: checks at the paper's interval of 500 steps; a cap in steps, so a shorter check interval
+#: does not shorten the time a slow servo is given)
+MAX_STEPS = 2_500_000
 #: checks without progress toward a servo target (the sample static) after which the target
 #: is declared out of reach: a slow servo still gains every check, a flowing packing does not
 STALL_CHECKS = 100
@@ -126,19 +128,35 @@ class Oedometer:
         return max((abs(w.stress(k) / w.target[k] - 1.0) for k in (TOP, LATERAL)
                     if w.servo[k]), default=0.0)
 
-    def _out_of_reach(self, phase, steps):
+    def ratio_servo(self) -> bool:
+        """Whether a stress ratio is prescribed: both the top and the lateral wall on servo.
+
+        Only then can a target be out of the packing's reach: sigma_x/sigma_z is bounded by
+        the active and passive limits of the packing (MODEL.md §5 h). With the lateral walls
+        fixed (d, e, g, the dissolution) the top servo compresses a confined packing, which
+        takes any vertical stress once it is dense enough: a slow approach there (a loose
+        packing compacting under a low P_cementation) is not a stall."""
+        w = self.sim.walls
+        return bool(w.servo[TOP] and w.servo[LATERAL])
+
+    def _out_of_reach(self, phase, steps) -> PhysicalStop:
         w = self.sim.walls
         sx, sz = w.stress(LATERAL), w.stress(TOP)
+        fields = dict(phase=phase, steps=int(steps), sigma_z=float(sz), sigma_x=float(sx),
+                      target_z=float(w.target[TOP]), target_x=float(w.target[LATERAL]),
+                      ratio=float(sx / sz), n_bond_intact=int(self.sim.bonds.count(INTACT)),
+                      n_bond_f=int(self.n_bond_f))
         walls = ", ".join(f"{name} {w.stress(k):.4g} Pa for a target of {w.target[k]:.4g} Pa"
                           for k, name in ((TOP, "sigma_z"), (LATERAL, "sigma_x"))
                           if w.servo[k])
-        return (f"phase '{phase}': the servo target is out of reach: {walls}, no closer in "
-                f"the last {STALL_CHECKS} checks ({steps} steps) while the sample is static "
-                f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
-                f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
-                f"cannot be reached (MODEL.md §5 h)"
-                + (f"; {self.sim.bonds.count(INTACT)} of the {self.n_bond_f} bonds made at f "
-                   f"are intact" if self.cemented else ""))
+        return PhysicalStop(
+            f"phase '{phase}': the servo target is out of reach: {walls}, no closer in "
+            f"the last {STALL_CHECKS} checks ({steps} steps) while the sample is static "
+            f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
+            f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
+            f"cannot be reached (MODEL.md §5 h)"
+            + (f"; {fields['n_bond_intact']} of the {self.n_bond_f} bonds made at f "
+               f"are intact" if self.cemented else ""), "k0_init out of reach", fields)
 
     def equilibrate(self, phase: str, *, min_checks: int = 1, tol_unbalanced=None,
                     progress=None) -> dict:
@@ -148,7 +166,8 @@ class Oedometer:
         tol = p.tol_unbalanced if tol_unbalanced is None else tol_unbalanced
         start, t0 = sim.step, time.perf_counter()
         errors = []
-        for check in range(1, MAX_CHECKS + 1):
+        checks = max(1, MAX_STEPS // p.check_interval)
+        for check in range(1, checks + 1):
             self.advance(p.check_interval)
             ok, unb = self.is_balanced(tol)
             if progress is not None:
@@ -156,12 +175,12 @@ class Oedometer:
             if ok and check >= min_checks:
                 break
             errors.append(self.servo_error())
-            if unb < tol and stalled(errors):
-                raise StateError(self._out_of_reach(phase, sim.step - start))
+            if unb < tol and self.ratio_servo() and stalled(errors):
+                raise self._out_of_reach(phase, sim.step - start)
         else:
             sx, sz = sim.walls.stress(LATERAL), sim.walls.stress(TOP)
             raise StateError(
-                f"phase '{phase}' found no equilibrium in {MAX_CHECKS} checks "
+                f"phase '{phase}' found no equilibrium in {checks} checks "
                 f"({sim.step - start} steps): unbalanced force {unb:.3g} (tolerance {tol:g}), "
                 f"sigma_z = {sz:.4g} Pa, sigma_x = {sx:.4g} Pa; targets "
                 f"{sim.walls.target[TOP]:.4g} / {sim.walls.target[LATERAL]:.4g} Pa")

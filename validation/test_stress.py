@@ -8,7 +8,7 @@ import pytest
 
 from demcore.errors import InstabilityError, StateError
 from demcore.experiment import load_state, run_case, sample_name
-from demcore.oedometer import MAX_CHECKS
+from demcore.oedometer import MAX_STEPS
 from demcore.params import make_case
 from demcore.state import BROKEN_CHEMICAL, BROKEN_TENSION, INTACT
 from demcore.trackers import LATERAL
@@ -92,7 +92,7 @@ def test_unreachable_k0_init_stops_with_a_diagnosis(experiment_dir):
     """Step h asks the lateral wall for a k0 below what the unbonded packing can hold (its
     active limit, about 0.3): the wall moves out, the grains follow, sigma_x stays put. The
     phase stops after STALL_CHECKS checks without progress, naming the stresses and the
-    ratio the packing holds, instead of running MAX_CHECKS (2.5 million steps)."""
+    ratio the packing holds, instead of running MAX_STEPS (2.5 million steps)."""
     params = make_case("13MB", 1e6, 0.7, model="global", **QUICK)
     run_case(params, experiment_dir, prepare_only=True)
     oedo, _ = load_state(experiment_dir / f"{sample_name(params)}.sample.npz", params)
@@ -101,4 +101,4 @@ def test_unreachable_k0_init_stops_with_a_diagnosis(experiment_dir):
     start = oedo.sim.step
     with pytest.raises(StateError, match=r"out of reach: .*sigma_x .* for a target of 5e\+04 Pa"):
         oedo.equilibrate("h")
-    assert oedo.sim.step - start < MAX_CHECKS * params.check_interval / 10
+    assert oedo.sim.step - start < MAX_STEPS / 10
