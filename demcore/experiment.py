@@ -9,7 +9,11 @@ Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
 - ``NAME.final.npz``: the state once every bond is gone (:func:`load_state` reads it), for
   probes of the debonded skeleton;
 - ``PREP.sample.npz``: the prepared sample after step h with its record, shared by every case
-  with the same preparation (:func:`sample_name`); ``--from-sample`` starts any case from one;
+  with the same preparation (:func:`sample_name`); ``--from-sample`` starts any case from one
+  with the same preparation (the stiffness model may differ);
+- ``PREP.after_e.npz``, ``PREP.after_g.npz``: the stored states after steps e and g (with the
+  random generator's state), shared by every case with the same parameters up to them
+  (:meth:`demcore.params.CaseParams.stage_key`): a study prepares each skeleton once;
 - ``vtk/NAME_XXXX.vtk`` every ``vtk_every`` snapshots, if asked.
 """
 from __future__ import annotations
@@ -27,12 +31,9 @@ from .dissolve import Dissolution
 from .engine import Simulation
 from .errors import StateError
 from .oedometer import Oedometer
-from .params import CaseParams
-from .prepare import flat_record, prepare
+from .params import PREPARED, CaseParams
+from .prepare import confine, flat_record, load_lateral, skeleton
 from .vtk import write_vtk
-
-#: parameters that act only after step h: cases differing in them share a prepared sample
-DISSOLUTION_ONLY = ("dA_early", "dA_late", "dA_switch", "max_snapshots", "min_checks")
 
 
 def _digest(attrs: dict) -> str:
@@ -45,26 +46,100 @@ def case_name(p: CaseParams) -> str:
             f"{p.preset}_{_digest(p.to_attrs())}")
 
 
-def sample_name(p: CaseParams) -> str:
-    """File stem of the prepared sample: every parameter that acts up to step h."""
-    attrs = {k: v for k, v in p.to_attrs().items() if k not in DISSOLUTION_ONLY}
-    return f"{p.cementation}_P{p.pressure:g}_k{p.k0_init:g}_N{p.grains}_s{p.seed}_{_digest(attrs)}"
+def sample_name(p: CaseParams, stage: str = "h") -> str:
+    """File stem of the stored state after preparation stage ``stage`` (:data:`PREPARED`):
+    readable fields, then a digest of :meth:`CaseParams.stage_key`."""
+    key = p.stage_key(stage)
+    head = {"e": f"E{p.young_cemented:g}_Pc{p.p_cementation:g}",
+            "g": f"{p.cementation}_P{p.pressure:g}_{p.model}",
+            "h": f"{p.cementation}_P{p.pressure:g}_k{p.k0_init:g}"}[stage]
+    return f"{head}_N{p.grains}_s{p.seed}_{_digest(key)}"
+
+
+#: file suffix of each stored preparation stage
+STAGE_SUFFIX = {"e": ".after_e.npz", "g": ".after_g.npz", "h": ".sample.npz"}
+
+
+def sample_file(p: CaseParams, stage: str = "h") -> str:
+    """File name of the stored state after stage ``stage``: ``NAME.after_e.npz``,
+    ``NAME.after_g.npz``, or ``NAME.sample.npz`` (the prepared sample after h)."""
+    return sample_name(p, stage) + STAGE_SUFFIX[stage]
 
 
 def _oedo_meta(oedo: Oedometer) -> dict:
     return dict(cemented=oedo.cemented, n_bond_f=oedo.n_bond_f, a_ref=oedo.a_ref)
 
 
-def save_sample(path, oedo: Oedometer, record: dict):
+def save_state(path, oedo: Oedometer, record: dict, **extra):
+    """Store the oedometer's full state, its preparation record, the case parameters and
+    ``extra`` metadata (JSON-serialisable) in one checkpoint file."""
     arrays, meta = oedo.sim.state()
     io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
-                                          params=oedo.params.to_attrs()))
+                                          params=oedo.params.to_attrs(), **extra))
 
 
-def _save_state(path, oedo: Oedometer, diss: Dissolution, record: dict, n_snapshots: int):
-    arrays, meta = oedo.sim.state()
-    io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
-                                          dissolution=diss.as_meta(), n_snapshots=n_snapshots))
+def prepared(params: CaseParams, out: Path, *, until: str = "h", progress=None, tell=None):
+    """The state after preparation stage ``until`` (e, g or h), from the deepest stored stage
+    that this case shares (MODEL.md §5: a-e, f-g, h), each missing stage computed and stored
+    in ``out`` on the way. Every stage is stored and then read back, so a case prepared alone
+    and one whose prefix another case prepared go through the same bits.
+
+    Returns (Oedometer, record, path of the stored stage)."""
+    tell = tell or (lambda event, **info: None)
+    stages = PREPARED[:PREPARED.index(until) + 1]
+    have = [s for s in stages if (out / sample_file(params, s)).exists()]
+    done = have[-1] if have else None
+    if done is None:
+        t0 = time.perf_counter()
+        oedo, rng, record = skeleton(params, progress)
+        record["wall_time"] = time.perf_counter() - t0
+        done = _store(out, "e", oedo, rng, record, tell)
+    oedo, rng, record = _load_stage(out / sample_file(params, done), params, done)
+    for stage in stages[stages.index(done) + 1:]:
+        t0 = time.perf_counter()
+        if stage == "g":
+            confine(oedo, rng, record, progress)
+        else:
+            load_lateral(oedo, record, progress)
+        record["wall_time"] += time.perf_counter() - t0
+        _store(out, stage, oedo, rng, record, tell)
+        oedo, rng, record = _load_stage(out / sample_file(params, stage), params, stage)
+    return oedo, record, out / sample_file(params, until)
+
+
+def _store(out, stage, oedo, rng, record, tell):
+    path = out / sample_file(oedo.params, stage)
+    save_state(path, oedo, record, stage=stage, stage_key=oedo.params.stage_key(stage),
+               rng=rng.bit_generator.state)
+    tell("prepared", stage=stage, path=str(path))
+    return stage
+
+
+def _load_stage(path, params, stage):
+    oedo, meta = load_state(path, params)
+    if meta.get("stage_key") != json.loads(json.dumps(params.stage_key(stage), default=str)):
+        raise StateError(f"stored stage '{path}' was prepared with other parameters than "
+                         "its name says; delete it")
+    rng = np.random.default_rng()
+    rng.bit_generator.state = meta["rng"]
+    return oedo, rng, meta["record"]
+
+
+def check_sample(path, meta, params: CaseParams):
+    """Refuse a prepared sample (``--from-sample``) whose preparation differs from the case's:
+    every parameter acting up to step h must agree, but the stiffness model (a sample may be
+    dissolved under another model, MODEL.md §6). Names the first difference."""
+    theirs = meta.get("params")
+    if theirs is None:
+        raise StateError(f"'{path}' holds no case parameters: it is not a prepared sample "
+                         "of debond")
+    ours = params.stage_key("h")
+    for name, value in ours.items():
+        if name != "model" and theirs.get(name) != value:
+            raise StateError(
+                f"prepared sample '{path}' does not match the case: {name} = "
+                f"{theirs.get(name)!r} in the sample, {value!r} asked; run the case without "
+                "--from-sample, or ask for the sample's values")
 
 
 def load_state(path, params: CaseParams):
@@ -79,18 +154,25 @@ def load_state(path, params: CaseParams):
 def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=None,
              vtk_every=None, progress=None) -> xr.Dataset | None:
     """Run one case into ``out_dir`` (resuming it if a checkpoint is there) and return its
-    Dataset (None with ``prepare_only``). ``progress(event, **info)`` is told of every
-    equilibrium check and snapshot (the CLI draws its progress bar from it)."""
+    Dataset (None with ``prepare_only``: True or 'h' stops after the prepared sample, 'e' or
+    'g' after that stored stage). ``progress(event, **info)`` is told of every equilibrium
+    check and snapshot (the CLI draws its progress bar from it)."""
     out = io.check_writable(out_dir)
     name = case_name(params)
     nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
-    sample = Path(from_sample) if from_sample else out / f"{sample_name(params)}.sample.npz"
+    until = "h" if prepare_only is True else prepare_only
+    if until and until not in PREPARED:
+        raise StateError(f"prepare_only = {prepare_only!r}: expected True or one of "
+                         f"{list(PREPARED)}")
     tell = progress or (lambda event, **info: None)
 
     def on_check(phase, check, unbalanced):
         tell("check", phase=phase, check=check, unbalanced=unbalanced)
 
-    if nc.exists() and not ckpt.exists() and not prepare_only:
+    if until:
+        prepared(params, out, until=until, progress=on_check, tell=tell)
+        return None
+    if nc.exists() and not ckpt.exists():
         done = xr.load_dataset(nc)
         if done.attrs.get("status") == "complete":
             tell("complete", path=str(nc))
@@ -103,36 +185,34 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         record = meta["record"]
         tell("resume", snapshots=len(writer.snapshots))
     else:
-        if sample.exists():
+        if from_sample:
+            sample = Path(from_sample)
+            if not sample.exists():
+                raise StateError(f"prepared sample '{sample}' does not exist")
             oedo, meta = load_state(sample, params)
+            check_sample(sample, meta, params)
             record = meta["record"]
             tell("sample", path=str(sample))
-        elif from_sample:
-            raise StateError(f"prepared sample '{sample}' does not exist")
         else:
-            oedo, record = prepare(params, progress=on_check)
-            save_sample(sample, oedo, record)
-            tell("prepared", path=str(sample), record=record)
-        if prepare_only:
-            return None
+            oedo, record, sample = prepared(params, out, progress=on_check, tell=tell)
         diss = Dissolution.start(oedo)
         writer = io.ResultWriter.for_case(nc, params, flat_record(record))
         writer.attrs["prepared_sample"] = sample.name
         writer.attrs["status"] = "running"
         writer.append(diss.snapshot(oedo))
-    if prepare_only:
-        return None
     while not diss.done(oedo):
         snap = diss.increment(oedo, progress=on_check)
         writer.append(snap)
         if vtk_every and diss.increments % vtk_every == 0:
             (out / "vtk").mkdir(exist_ok=True)
             write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtk", oedo.sim)
-        _save_state(ckpt, oedo, diss, record, len(writer.snapshots))
+        save_state(ckpt, oedo, record, dissolution=diss.as_meta(),
+                   n_snapshots=len(writer.snapshots))
         tell("snapshot", snapshot=snap, increments=diss.increments)
     writer.attrs["status"] = "complete"
     writer.write()
-    _save_state(out / f"{name}.final.npz", oedo, diss, record, len(writer.snapshots))
+    save_state(out / f"{name}.final.npz", oedo, record, dissolution=diss.as_meta(),
+               n_snapshots=len(writer.snapshots))
     ckpt.unlink(missing_ok=True)
     return xr.load_dataset(nc)
 

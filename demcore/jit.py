@@ -15,18 +15,23 @@ import numba
 numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 
+def source_digest() -> str:
+    """A digest (12 hex digits) of every demcore source file: the code that makes a result."""
+    digest = hashlib.sha1()
+    for src in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(src.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def _cache_dir() -> str:
-    """Numba's cache folder, keyed by a digest of every demcore source file.
+    """Numba's cache folder, keyed by :func:`source_digest`.
 
     Numba invalidates a cached kernel only when its own file changes, not when a kernel it
     calls does (an edited contact law would run stale inside the cached step loop). Keying
     the folder on all sources makes any edit start a fresh cache. NUMBA_CACHE_DIR wins.
     """
-    digest = hashlib.sha1()
-    for src in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(src.read_bytes())
     base = os.environ.get("XDG_CACHE_HOME", os.path.join(os.path.expanduser("~"), ".cache"))
-    return os.path.join(base, "debond", "numba", digest.hexdigest()[:12])
+    return os.path.join(base, "debond", "numba", source_digest())
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):

@@ -51,6 +51,17 @@ PRESETS = MappingProxyType({
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
+STEPS = ("a", "f", "g", "h", "dissolution", "label")
+"""When a parameter first acts: in the preparation (MODEL.md §5: from step a, at the
+cementation f, the confinement g, the lateral loading h), in the dissolution (§6), or never
+(``preset`` only labels where the values came from)."""
+
+PREPARED = ("e", "g", "h")
+"""The preparation stages whose end state is stored and shared by every case with the same
+parameters up to it: the skeleton after e, the confined sample after g, the prepared
+sample after h (MODEL.md §5). Steps a-e depend on seed, N, E_cem and P_cementation; f on the
+cementation and the stiffness model; g on P; h on k0_init."""
+
 _DT_WHY = ("above ~1 the explicit integration of the stiffest contacts with a few neighbours is "
            "unstable; the engine also checks the critical step at run time")
 _K0_WHY = ("k0 beyond the passive Rankine limit (1 + sin phi)/(1 - sin phi) ~ 2 for phi = 20 deg "
@@ -79,10 +90,14 @@ class _Range:
         return bounds + (f" ({self.why})" if self.why else "")
 
 
-def _param(units, check, kind=float, default=dataclasses.MISSING):
-    """A dataclass field with its units, allowed values and type (read by the validation);
-    a field whose default is None is optional."""
-    meta = {"units": units, "check": check, "kind": kind, "optional": default is None}
+def _param(units, check, kind=float, default=dataclasses.MISSING, acts="a"):
+    """A dataclass field with its units, allowed values and type (read by the validation),
+    and ``acts``, the first step of the procedure it acts in (:data:`STEPS`); a field whose
+    default is None is optional."""
+    if acts not in STEPS:
+        raise ValueError(f"acts = {acts!r}: expected one of {STEPS}")
+    meta = {"units": units, "check": check, "kind": kind, "optional": default is None,
+            "acts": acts}
     return field(default=default, metadata=meta)
 
 
@@ -141,24 +156,25 @@ class CaseParams:
     ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
     """
 
-    cementation: str = _param("", CEMENTATIONS, str)
-    pressure: float = _param("Pa", _PRESSURE)
-    k0_init: float = _param("", _Range(0.0, 3.0, True, why=_K0_WHY))
+    cementation: str = _param("", CEMENTATIONS, str, acts="f")
+    pressure: float = _param("Pa", _PRESSURE, acts="g")
+    k0_init: float = _param("", _Range(0.0, 3.0, True, why=_K0_WHY), acts="h")
     grains: int = _param("", _GRAINS, int, 3000)
-    model: str = _param("", MODELS, str, "global")
-    preset: str = _param("", tuple(PRESETS), str, "paper")
+    model: str = _param("", MODELS, str, "global", acts="f")
+    preset: str = _param("", tuple(PRESETS), str, "paper", acts="label")
     seed: int = _param("", _Range(0, 2**63 - 1, why="a NumPy seed is non-negative"), int, 0)
-    young_override: float | None = _param("Pa", _MODULUS, default=None)
-    p_c_override: float | None = _param("", _UNIT, default=None)
-    young_untreated: float = _param("Pa", _MODULUS, default=CEMENTATIONS["untreated"].young)
+    young_override: float | None = _param("Pa", _MODULUS, default=None, acts="f")
+    p_c_override: float | None = _param("", _UNIT, default=None, acts="f")
+    young_untreated: float = _param("Pa", _MODULUS, default=CEMENTATIONS["untreated"].young,
+                                   acts="f")
     ks_ratio: float = _param("", _UNIT, default=0.25)
     alpha_b: float = _param("", _FACTOR, default=0.5)
     alpha_t: float = _param("", _FACTOR, default=0.5)
     mu: float = _param("", _FACTOR, default=math.tan(math.radians(20.0)))
     sigma_n: float = _param("Pa", _STRENGTH, default=2.75e6)
     sigma_s: float = _param("Pa", _STRENGTH, default=6.6e6)
-    area_min: float = _param("m^2", _AREA, default=100 * UM2)
-    area_max: float = _param("m^2", _AREA, default=40000 * UM2)
+    area_min: float = _param("m^2", _AREA, default=100 * UM2, acts="f")
+    area_max: float = _param("m^2", _AREA, default=40000 * UM2, acts="f")
     density: float = _param("kg/m^3", _Range(0.0, 1e5, True), default=2650.0)
     r_mean: float = _param("m", _Range(0.0, 1.0, True), default=100e-6)
     r_spread: float = _param("", _Range(0.0, 1.0, hi_open=True, why="r_min > 0"), default=0.25)
@@ -174,19 +190,19 @@ class CaseParams:
     p_cementation_ratio: float = _param("", _SMALL, default=0.01)
     dt_factor: float = _param("", _Range(0.0, 1.0, True, why=_DT_WHY), default=0.6)
     shear_form: str = _param("", SHEAR_FORMS, str, "incremental")
-    stiffness_interval: int = _param("steps", _COUNT, int, 100)
+    stiffness_interval: int = _param("steps", _COUNT, int, 100, acts="f")
     skin_factor: float = _param("", _Range(0.0, 10.0, True, why="a speed knob"), default=0.1)
     tol_unbalanced: float = _param("", _TOL, default=0.01)
     tol_pressure: float = _param("", _TOL, default=0.01)
     check_interval: int = _param("steps", _COUNT, int, 500)
-    min_checks: int = _param("", _COUNT, int, 11)
+    min_checks: int = _param("", _COUNT, int, 11, acts="dissolution")
     servo_kp: float = _param("m/N", _SMALL, default=1e-9)
     vmax_top: float = _param("", _SMALL, default=5e-5)
     vmax_lateral: float = _param("", _SMALL, default=2e-5)
-    dA_early: float = _param("", _Range(0.0, 100.0, True), default=0.02)
-    dA_late: float = _param("", _Range(0.0, 100.0, True), default=0.05)
-    dA_switch: float = _param("", _UNIT, default=0.95)
-    max_snapshots: int = _param("", _COUNT, int, 10000)
+    dA_early: float = _param("", _Range(0.0, 100.0, True), default=0.02, acts="dissolution")
+    dA_late: float = _param("", _Range(0.0, 100.0, True), default=0.05, acts="dissolution")
+    dA_switch: float = _param("", _UNIT, default=0.95, acts="dissolution")
+    max_snapshots: int = _param("", _COUNT, int, 10000, acts="dissolution")
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -273,6 +289,20 @@ class CaseParams:
         """Flat dict of netCDF-safe attributes (str, int, float); None is written 'none'."""
         return {f.name: ("none" if v is None else v)
                 for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+
+    def stage_key(self, stage):
+        """The values that determine the state at the end of preparation stage ``stage``
+        (one of :data:`PREPARED`): every parameter that acts up to it, and for 'e' the two
+        derived values through which the cementation and pressure act before f (E_cem,
+        P_cementation). Cases with the same key share that stage's stored state."""
+        if stage not in PREPARED:
+            raise ParameterError(f"stage = {stage!r}: expected one of {list(PREPARED)}")
+        upto = {"e": ("a",), "g": ("a", "f", "g"), "h": ("a", "f", "g", "h")}[stage]
+        key = {f.name: ("none" if v is None else v) for f in dataclasses.fields(self)
+               if f.metadata["acts"] in upto for v in [getattr(self, f.name)]}
+        if stage == "e":
+            key.update(young_cemented=self.young_cemented, p_cementation=self.p_cementation)
+        return key
 
     @classmethod
     def from_attrs(cls, attrs):

@@ -27,6 +27,7 @@ import time
 import numpy as np
 
 from .engine import Material, Simulation
+from .errors import ParameterError
 from .oedometer import Oedometer
 from .params import CaseParams
 from .state import INTACT, Grains, Walls
@@ -98,27 +99,23 @@ def cement(oedo: Oedometer, rng) -> int:
     return len(chosen)
 
 
-def prepare(params: CaseParams, progress=None, until="h") -> tuple[Oedometer, dict]:
-    """Steps a-h; returns the oedometer with the lateral wall fixed and the record.
+def skeleton(params: CaseParams, progress=None) -> tuple[Oedometer, np.random.Generator, dict]:
+    """Steps a-e: the packing at P_cementation with friction and moments on, not yet bonded.
 
-    ``until='g'`` stops after the confinement: the sample then lies on its virgin oedometric
-    line (lateral walls fixed since step a), as a probe of the skeleton needs it."""
-    if until not in ("g", "h"):
-        raise ValueError(f"until = {until!r}: give 'g' or 'h'")
+    Returns the oedometer, the random generator (its state is part of the stage: step f
+    draws from it) and the record so far."""
     p = params
     rng = np.random.default_rng(p.seed)
-    t0 = time.perf_counter()
     oedo = initial_sample(p, rng)
     sim = oedo.sim
-    record = {}
-    phases = [grow(oedo, progress)]
+    record = {"phases": [grow(oedo, progress)]}
     record["after_c"] = _state(oedo)
     # d: gravity, top servo to P_cementation
     sim.gravity[:] = (0.0, 0.0, -p.gravity)
     oedo.servo(TOP, p.p_cementation)
-    phases.append(oedo.equilibrate("d", progress=progress))
+    record["phases"].append(oedo.equilibrate("d", progress=progress))
     record["after_d"] = _state(oedo)
-    # e: friction and moments on, contacts reset, at rest, no damping
+    # e: friction and moments on, contacts reset, at rest, damping from here on p.damping
     sim.material = Material(young=p.young_cemented, ks_ratio=p.ks_ratio, alpha_r=p.alpha_b,
                             alpha_t=p.alpha_t, tan_phi=p.mu, sigma_n=p.sigma_n,
                             sigma_s=p.sigma_s)
@@ -127,25 +124,48 @@ def prepare(params: CaseParams, progress=None, until="h") -> tuple[Oedometer, di
     sim.grains.vel[:] = 0.0
     sim.grains.angvel[:] = 0.0
     sim.damping = p.damping
-    phases.append(oedo.equilibrate("e", progress=progress))
+    record["phases"].append(oedo.equilibrate("e", progress=progress))
     record["after_e"] = _state(oedo)
-    # f: cementation
+    return oedo, rng, record
+
+
+def confine(oedo: Oedometer, rng, record: dict, progress=None):
+    """Steps f-g on the skeleton of :func:`skeleton`: cementation, then the top servo to
+    P_confinement and equilibrium (bonds may break). Updates ``record``."""
+    p = oedo.params
     record["n_bond_cementation"] = cement(oedo, rng)
     record["a_ref"] = oedo.a_ref
     record["after_f"] = _state(oedo)
-    # g: confinement
     oedo.servo(TOP, p.pressure)
-    phases.append(oedo.equilibrate("g", progress=progress))
+    record["phases"].append(oedo.equilibrate("g", progress=progress))
     record["after_g"] = _state(oedo)
     record["n_bond_after_g"] = record["after_g"]["n_bond"]
+
+
+def load_lateral(oedo: Oedometer, record: dict, progress=None):
+    """Step h: the lateral wall to k0_init P_confinement (top servo on), then fixed.
+    Updates ``record``."""
+    p = oedo.params
+    oedo.servo(LATERAL, p.k0_init * p.pressure)
+    record["phases"].append(oedo.equilibrate("h", progress=progress))
+    oedo.servo(LATERAL, None)
+    record["after_h"] = _state(oedo)
+    record["n_bond_after_h"] = record["after_h"]["n_bond"]
+
+
+def prepare(params: CaseParams, progress=None, until="h") -> tuple[Oedometer, dict]:
+    """Steps a-h in memory; returns the oedometer with the lateral wall fixed and the record.
+
+    ``until='g'`` stops after the confinement: the sample then lies on its virgin oedometric
+    line (lateral walls fixed since step a), as a probe of the skeleton needs it. (A case run
+    by :func:`demcore.experiment.run_case` goes through the same stages, each stored.)"""
+    if until not in ("g", "h"):
+        raise ParameterError(f"until = {until!r}: give 'g' or 'h'")
+    t0 = time.perf_counter()
+    oedo, rng, record = skeleton(params, progress)
+    confine(oedo, rng, record, progress)
     if until == "h":
-        # h: lateral wall to k0_init P_confinement, then fixed
-        oedo.servo(LATERAL, p.k0_init * p.pressure)
-        phases.append(oedo.equilibrate("h", progress=progress))
-        oedo.servo(LATERAL, None)
-        record["after_h"] = _state(oedo)
-        record["n_bond_after_h"] = record["after_h"]["n_bond"]
-    record["phases"] = phases
+        load_lateral(oedo, record, progress)
     record["wall_time"] = time.perf_counter() - t0
     return oedo, record
 

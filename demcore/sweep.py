@@ -1,8 +1,11 @@
 """Sweeps: every case of a :class:`demcore.study.Study` on local processes or a Dask cluster.
 
-:func:`run_sweep` runs the cases: first the preparation (steps a-h) of each distinct prepared
-sample (:func:`demcore.experiment.sample_name`; cases that differ only after step h share
-one), then the dissolution of each case as soon as its sample exists. A case whose results
+:func:`run_sweep` runs the cases as a tree of tasks: each distinct skeleton (steps a-e), then
+each distinct confined sample (f-g) on it, each prepared sample (h) on that, then the
+dissolution of each case as soon as its sample exists (:func:`_plan`; the stored stages are
+:data:`demcore.params.PREPARED`, keyed by :meth:`~demcore.params.CaseParams.stage_key`, so the
+three k0_init of a cementation and pressure share a-g, and every cementation with the same
+E_cem and pressure shares a-e). A case whose results
 file says ``status = complete`` is skipped; a failed task is retried once, then recorded with
 its error while the rest go on. ``DIR/sweep_status.json`` (rewritten atomically after every
 task) holds the state of every case and sample; a failed case is tried again by the next run.
@@ -25,8 +28,10 @@ import xarray as xr
 from tqdm import tqdm
 
 from . import io
-from .errors import ParameterError, StateError
-from .experiment import run_case
+from .errors import ParameterError, PhysicalStop, StateError
+from .experiment import run_case, sample_file
+from .jit import source_digest
+from .params import PREPARED
 from .study import AXES, JOBQUEUE, count, load_study, parse_settings
 
 STATUS_FILE = "sweep_status.json"
@@ -35,12 +40,15 @@ ATTEMPTS = 2  # a failed task is retried once
 
 class SweepResult(NamedTuple):
     """What a sweep did: names of the ``complete`` cases (run now or before), of those
-    ``skipped`` (complete before), the ``failed`` ones (name -> error) and the status file."""
+    ``skipped`` (complete before), the ``failed`` ones (name -> error), the ``stopped`` ones
+    (name -> the physical stop's message, :class:`demcore.errors.PhysicalStop`: an outcome,
+    not a failure) and the status file."""
 
     complete: tuple
     skipped: tuple
     failed: dict
     status_path: Path
+    stopped: dict = {}
 
 
 def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, runner=None,
@@ -77,69 +85,89 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
     runner = runner or run_one
     status = _Status(out / STATUS_FILE, study)
     skipped = tuple(case.name for case in study.cases if _complete(out / f"{case.name}.nc"))
-    todo = [case for case in study.cases if case.name not in skipped]
+    # a physical stop of the same code is deterministic: it is not run again
+    stopped_before = {case.name: status.previous[case.name] for case in study.cases
+                      if status.previous.get(case.name, {}).get("state") == "stopped"}
+    todo = [case for case in study.cases
+            if case.name not in skipped and case.name not in stopped_before]
     for case in study.cases:
         if case.name in skipped:
             status.case(case, state="complete")
+        elif case.name in stopped_before:
+            status.case(case)
         else:
             status.case(case, state="pending", attempts=0, error=None, traceback=None)
-    groups = {}
-    for case in todo:
-        groups.setdefault(case.sample, []).append(case)
-    unprepared = [s for s in groups if not (out / f"{s}.sample.npz").exists()]
-    for sample in unprepared:
-        status.sample(sample, state="pending", attempts=0)
+    roots, children, stage_params = _plan(todo, out)
+    for node in stage_params:
+        status.sample(node[1], state="pending", attempts=0)
     status.write()
     failed = {}
+    stopped = {name: entry.get("message", entry.get("stopped")) for name, entry
+               in stopped_before.items()}
     bar = tqdm(total=len(study.cases), initial=len(skipped), unit="case", desc=study.name,
                disable=not progress, dynamic_ncols=True)
     pool = _pool(workers, scheduler, study.cluster, threads, len(todo)) if todo else None
     pending = {}
-    # tasks not yet handed to the pool; a prepared sample's cases go to its front, so local
-    # workers finish cases as they go instead of preparing every sample first
-    queue = [task for sample, cases in groups.items()
-             for task in ([("sample", sample, 1)] if sample in unprepared else
-                          [("case", case, 1) for case in cases])]
-    in_flight = 2 * pool.workers if pool is not None and pool.workers else len(queue)
+    # tasks not yet handed to the pool, depth first: a stored stage's children go to the
+    # front, so local workers finish cases as they go instead of preparing every sample first
+    queue = [(task, 1) for task in roots]
+    in_flight = (pool.in_flight or len(stage_params) + len(todo)) if pool is not None else 0
 
-    def submit(kind, key, attempt):
-        params = groups[key][0].params if kind == "sample" else key.params
-        future = pool.submit(_task, runner, params, out, kind == "sample", threads)
-        pending[future] = (kind, key, attempt)
+    def submit(task, attempt):
+        if isinstance(task, tuple):
+            stage, _ = task
+            future = pool.submit(_task, runner, stage_params[task], out, stage, threads)
+        else:
+            future = pool.submit(_task, runner, task.params, out, False, threads)
+        pending[future] = (task, attempt)
 
     def top_up():
         while queue and len(pending) < in_flight:
             submit(*queue.pop(0))
 
     def show():
-        done = sum(status.samples[s]["state"] == "complete" for s in unprepared)
-        bar.set_postfix(prepared=f"{done}/{len(unprepared)}", failed=len(failed))
+        done = sum(status.samples[node[1]]["state"] == "complete" for node in stage_params)
+        bar.set_postfix(prepared=f"{done}/{len(stage_params)}", stopped=len(stopped),
+                        failed=len(failed))
 
-    def finish(cases, error):
-        for case in cases:
-            if error:
-                failed[case.name] = error["error"]
-                status.case(case, state="failed", error=error["error"])
-        bar.update(len(cases))
+    def descendants(task):
+        if not isinstance(task, tuple):
+            return [task]
+        return [case for child in children.get(task, []) for case in descendants(child)]
 
     try:
         top_up()
         while pending:
             for future in pool.wait(pending):
-                kind, key, attempt = pending.pop(future)
-                error = _failure(future, kind, key, out)
-                record = status.sample if kind == "sample" else status.case
-                record(key, attempts=attempt, **(error or {
-                    "state": "complete", "wall_time_s": round(future.result(), 3),
-                    "error": None, "traceback": None}))
-                if error and attempt < ATTEMPTS:
-                    queue.insert(0, (kind, key, attempt + 1))
-                elif kind == "sample" and not error:
-                    queue[:0] = [("case", case, 1) for case in groups[key]]
-                elif kind == "sample":
-                    finish(groups[key], {"error": f"preparation failed: {error['error']}"})
+                task, attempt = pending.pop(future)
+                error = _failure(future, task, out)
+                is_stage = isinstance(task, tuple)
+                if is_stage:
+                    status.sample(task[1], attempts=attempt, **(error or {
+                        "state": "complete", "wall_time_s": round(future.result(), 3)}))
                 else:
-                    finish([key], error)
+                    status.case(task, attempts=attempt, **(error or {
+                        "state": "complete", "wall_time_s": round(future.result(), 3),
+                        "error": None, "traceback": None}))
+                if error and error["state"] == "failed" and attempt < ATTEMPTS:
+                    queue.insert(0, (task, attempt + 1))
+                elif is_stage and not error:
+                    queue[:0] = [(child, 1) for child in children.get(task, [])]
+                elif error and error["state"] == "stopped":
+                    for case in descendants(task):
+                        stopped[case.name] = error["message"]
+                        status.case(case, **error)
+                    bar.update(len(descendants(task)))
+                elif error:
+                    lost = descendants(task)
+                    why = (f"preparation failed at step {task[0]}: {error['error']}" if is_stage
+                           else error["error"])
+                    for case in lost:
+                        failed[case.name] = why
+                        status.case(case, state="failed", error=why)
+                    bar.update(len(lost))
+                else:
+                    bar.update(1)
                 status.write()
                 show()
             top_up()
@@ -147,13 +175,15 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
         bar.close()
         if pool is not None:
             pool.close(wait=not pending)
-    complete = tuple(case.name for case in study.cases if case.name not in failed)
-    return SweepResult(complete, skipped, failed, status.path)
+    complete = tuple(case.name for case in study.cases
+                     if case.name not in failed and case.name not in stopped)
+    return SweepResult(complete, skipped, failed, status.path, stopped)
 
 
 def run_one(params, out_dir, prepare_only):
-    """The default runner: :func:`demcore.experiment.run_case` (its Dataset is not sent
-    back to the parent process: the results are on disk)."""
+    """The default runner: :func:`demcore.experiment.run_case` (``prepare_only``: False, or
+    the preparation stage to store; its Dataset is not sent back to the parent process: the
+    results are on disk)."""
     run_case(params, out_dir, prepare_only=prepare_only)
 
 
@@ -167,6 +197,7 @@ def main(args):
     result = run_sweep(study, out, workers=args.workers, scheduler=args.scheduler,
                        threads=args.threads, progress=not args.quiet)
     print(f"{len(result.complete)} complete ({len(result.skipped)} were already), "
+          f"{len(result.stopped)} stopped (a physical outcome, see the status file), "
           f"{len(result.failed)} failed; status: {result.status_path}")
     if result.failed:
         lines = "\n".join(f"  {name}: {error}" for name, error in result.failed.items())
@@ -184,22 +215,46 @@ def _task(runner, params, out_dir, prepare_only, threads):
     return time.perf_counter() - start
 
 
-def _failure(future, kind, key, out):
-    """None if the task succeeded and left its file (a complete results file, a prepared
-    sample), else {'state': 'failed', 'error': ..., 'traceback': ...}."""
+def _failure(future, task, out):
+    """None if the task succeeded and left its file (a complete results file, a stored
+    stage); for a physical stop {'state': 'stopped', 'stopped': reason, 'fields': numbers,
+    'message': ...}; else {'state': 'failed', 'error': ..., 'traceback': ...}."""
     try:
         exc = future.exception()
     except Exception as caught:  # noqa: BLE001 - a cancelled or lost task is a failure too
         exc = caught
-    if exc is None and kind == "case" and not _complete(out / f"{key.name}.nc"):
-        exc = StateError(f"the runner returned but '{key.name}.nc' does not say "
+    if exc is None and isinstance(task, tuple) and not (out / task[1]).exists():
+        exc = StateError(f"the runner returned but wrote no prepared state '{task[1]}'")
+    elif exc is None and not isinstance(task, tuple) and not _complete(out / f"{task.name}.nc"):
+        exc = StateError(f"the runner returned but '{task.name}.nc' does not say "
                          "status = complete")
-    if exc is None and kind == "sample" and not (out / f"{key}.sample.npz").exists():
-        exc = StateError(f"the runner returned but wrote no prepared sample '{key}.sample.npz'")
     if exc is None:
         return None
+    if isinstance(exc, PhysicalStop):
+        return {"state": "stopped", "stopped": exc.reason, "fields": exc.fields,
+                "message": str(exc), "error": None, "traceback": None}
     return {"state": "failed", "error": f"{type(exc).__name__}: {exc}",
             "traceback": "".join(traceback.format_exception(exc))}
+
+
+def _plan(cases, out):
+    """The tasks of a sweep as a tree (MODEL.md §5: a-e, f-g, h, then the dissolution).
+
+    A stage task is ``(stage, file name)`` (:func:`demcore.experiment.sample_file`); each
+    case needs the stages after the deepest one stored in ``out``. Returns the tasks that can
+    start now (in the cases' order), ``children`` (stage task -> the tasks that wait for it)
+    and ``stage_params`` (stage task -> the parameters of the first case that needs it)."""
+    roots, children, stage_params = {}, {}, {}
+    for case in cases:
+        chain = [(stage, sample_file(case.params, stage)) for stage in PREPARED]
+        stored = [i for i, (_, name) in enumerate(chain) if (out / name).exists()]
+        chain = chain[stored[-1] + 1:] if stored else chain
+        for node in chain:
+            stage_params.setdefault(node, case.params)
+        for parent, child in zip(chain, chain[1:] + [case]):
+            children.setdefault(parent, {})[child] = None
+        roots[chain[0] if chain else case] = None
+    return list(roots), {k: list(v) for k, v in children.items()}, stage_params
 
 
 def _complete(path):
@@ -212,16 +267,26 @@ def _complete(path):
 
 
 class _Status:
-    """The state of every case and sample of a sweep, in ``sweep_status.json``."""
+    """The state of every case and sample of a sweep, in ``sweep_status.json``, with the
+    code that made them (:func:`demcore.jit.source_digest`, and the git commit where known):
+    a folder begun by other code is refused, so one study never mixes two versions."""
 
     def __init__(self, path, study):
         self.path, self.study = path, study.name
         self.cases, self.samples = {}, {}
+        self.code = dict(source=source_digest(), commit=_git_commit())
         try:  # a previous run's records are kept (other variants' too) and updated
             old = json.loads(path.read_text())
             self.previous, self.previous_samples = old.get("cases", {}), old.get("samples", {})
         except (OSError, ValueError, AttributeError):
-            self.previous, self.previous_samples = {}, {}
+            old, self.previous, self.previous_samples = {}, {}, {}
+        made_by = old.get("code", {}).get("source") if isinstance(old, dict) else None
+        if made_by is not None and made_by != self.code["source"]:
+            raise StateError(
+                f"'{path.parent}' holds a sweep made by other debond code (source "
+                f"{made_by}, commit {old['code'].get('commit')}); this is source "
+                f"{self.code['source']} (commit {self.code['commit']}). Resuming would mix "
+                "two versions in one study: use another --out, or go back to that commit")
 
     def case(self, case, **fields):
         entry = self.cases.setdefault(case.name, {
@@ -234,7 +299,7 @@ class _Status:
 
     def write(self):
         now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        text = json.dumps({"study": self.study, "updated": now,
+        text = json.dumps({"study": self.study, "updated": now, "code": self.code,
                            "cases": {**self.previous, **self.cases},
                            "samples": {**self.previous_samples, **self.samples}}, indent=1)
         io._atomic_write(self.path, lambda tmp: tmp.write_text(text))
@@ -251,7 +316,7 @@ def _pool(workers, scheduler, cluster, threads, n_tasks):
 class _InlinePool:
     """Runs the tasks in this process, one at a time, as they are waited for (workers = 0)."""
 
-    workers = 1
+    in_flight = 1  # tasks handed over at a time: one, so the queue's depth-first order holds
 
     def __init__(self):
         self.queue = {}
@@ -279,6 +344,7 @@ class _ProcessPool:
 
     def __init__(self, workers):
         self.workers = workers
+        self.in_flight = 2 * workers  # a worker finds its next task waiting
         self.pool = self._start()
 
     def _start(self):
@@ -308,7 +374,7 @@ class _ProcessPool:
 class _DaskPool:
     """Tasks on dask.distributed: a scheduler's address, or a cluster of ``[cluster]``."""
 
-    workers = None  # the scheduler spreads every task: hand it all of them
+    in_flight = None  # the scheduler spreads every task: hand it all of them
 
     def __init__(self, scheduler, cluster, workers):
         distributed = _require("distributed", "dask[distributed]",
@@ -339,6 +405,22 @@ def _start_cluster(distributed, spec, workers):
     cluster = getattr(jobqueue, JOBQUEUE[spec["kind"]])(**options)
     cluster.scale(jobs=spec.get("jobs", 1))
     return cluster
+
+
+def _git_commit():
+    """The git commit of the source tree ('+dirty' when it has uncommitted changes), or None
+    where the package is not in a git checkout."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", "."],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
 
 
 def _cpus():

@@ -6,7 +6,6 @@ stated in each row; the thresholds are a few times the seed-to-seed scatter of t
 at 200 grains (0.010-0.020, benchmarks/time_vs_error.py), so that a difference called real is
 not noise.
 """
-import re
 
 import numpy as np
 
@@ -24,15 +23,15 @@ STAYS = 0.1
 #: a spread of the final k0 over p_c called 'barely matters' (2.5x the seed scatter)
 BARELY = 0.05
 NOT_IN_STUDY = "not in study"
-_OUT_OF_REACH = re.compile(r"out of reach.*; (\d+) of the (\d+) bonds made at f are intact")
 
 
-def findings_table(runs, failures=None):
-    """The §8 findings against the sweep's complete runs (and its failed cases, ``{name:
-    error}`` from sweep_status.json, where a finding is about failing), as a report table."""
+def findings_table(runs, stopped=None):
+    """The §8 findings against the sweep's complete runs (and its physically stopped cases,
+    ``{name: record}`` from sweep_status.json with the stop's ``fields``, where a finding is
+    about the preparation), as a report table."""
     done = [r for r in runs if str(r.data["status"].item()) == "complete"]
     rows = [f(done) for f in (_window, _constant, _p_c, _light)]
-    rows.append(_preparation_loss(done, failures or {}))
+    rows.append(_preparation_loss(done, stopped or {}))
     rows += [f(done) for f in (_coordination, _duration)]
     caption = ("The study's findings (MODEL.md section 8) measured on this sweep: each row says "
                "what was measured and the criterion of its verdict. Complete cases only.")
@@ -117,8 +116,8 @@ def _light(runs):
         f" ({positive} of {len(diffs)} groups positive; criterion: all)")
 
 
-def _preparation_loss(runs, failures):
-    """From the preparation record of the complete cases, or from the diagnosis of a case
+def _preparation_loss(runs, stopped):
+    """From the preparation record of the complete cases, or from the fields of a case
     whose step h found k0_init out of reach (demcore.oedometer: it counts the intact bonds)."""
     text = "light cementations at 10 MPa and k0_init 0.2 lose their bonds during preparation"
     shares = []
@@ -127,13 +126,14 @@ def _preparation_loss(runs, failures):
                                                                           "prep_n_bond_after_h")
         if made:
             shares.append((r.cementation, 1.0 - left / made))
-    for name, error in failures.items():
-        cementation = name.split("_")[0]
-        found = _OUT_OF_REACH.search(error)
-        if (cementation in LIGHT and name.startswith(f"{cementation}_P1e+07_k0.2_global_")
-                and found and int(found[2])):
-            shares.append((f"{cementation} (step h: k0_init out of reach)",
-                           1.0 - int(found[1]) / int(found[2])))
+    for entry in stopped.values():
+        fields = entry.get("fields", {})
+        made = fields.get("n_bond_f", 0)
+        if (entry.get("cementation") in LIGHT and entry.get("pressure") == 1e7
+                and entry.get("k0_init") == 0.2 and entry.get("model") == "global"
+                and entry.get("variant", BASE) == BASE and fields.get("phase") == "h" and made):
+            shares.append((f"{entry['cementation']} (step h: k0_init out of reach)",
+                           1.0 - fields["n_bond_intact"] / made))
     if not shares:
         return text, "needs 2T or 2MB at 10 MPa, k0_init 0.2, with bonds made at f", NOT_IN_STUDY
     measured = "; ".join(f"{c}: {100 * s:.0f} % of the bonds broken in g-h" for c, s in shares)

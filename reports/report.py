@@ -66,12 +66,12 @@ def build_report(directory, out=None, *, phi_deg=None):
         plot.figure.set_layout_engine("none")  # the PDF keeps the layout the PNG computed
         plot.figure.savefig(out / f"{plot.name}.pdf")
         plots.append(plot)
-    failures = _failures(Path(directory) / STATUS_FILE)
-    tables = [findings_table(runs, failures), preparation_table(runs), failure_table(runs, phi)]
+    failures, stopped = _outcomes(Path(directory) / STATUS_FILE)
+    tables = [findings_table(runs, stopped), preparation_table(runs), failure_table(runs, phi)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])
-    page = _page(study, runs, plots, tables, failures)
+    page = _page(study, runs, plots, tables, failures, stopped)
     target = out / "report.html"
     io._atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
     return target
@@ -83,17 +83,20 @@ def main(args):
     print(f"report: {path} ({len(FIGURES)} figures as PNG and PDF beside it)")
 
 
-def _failures(path):
-    """{case: error} of the failed cases of sweep_status.json; {} if there is none."""
+def _outcomes(path):
+    """({case: error} of the failed cases, {case: record} of the physically stopped ones) of
+    sweep_status.json; empty where there is none."""
     try:
         cases = json.loads(path.read_text()).get("cases", {})
     except (OSError, ValueError):
-        return {}
-    return {name: entry.get("error", "") for name, entry in cases.items()
-            if entry.get("state") == "failed"}
+        return {}, {}
+    failed = {name: entry.get("error", "") for name, entry in cases.items()
+              if entry.get("state") == "failed"}
+    stopped = {name: entry for name, entry in cases.items() if entry.get("state") == "stopped"}
+    return failed, stopped
 
 
-def _page(study, runs, plots, tables, failures):
+def _page(study, runs, plots, tables, failures, stopped):
     e = html.escape
     attrs = study.attrs
     states = [str(run.data["status"].item()) for run in runs]
@@ -108,6 +111,10 @@ def _page(study, runs, plots, tables, failures):
              f"<style>{_STYLE}</style></head><body>", "<h1>debond report</h1>",
              "<ul>" + "".join(f"<li><b>{e(k)}</b>: {e(str(v))}</li>" for k, v in facts)
              + "</ul>"]
+    if stopped:
+        parts.append(f"<h2>Stopped cases ({len(stopped)}): a physical outcome</h2><ul>" + "".join(
+            f"<li><code>{e(n)}</code>: {e(entry.get('message', entry.get('stopped', '')))}</li>"
+            for n, entry in stopped.items()) + "</ul>")
     if failures:
         parts.append(f"<h2>Failed cases ({len(failures)})</h2><ul>" + "".join(
             f"<li><code>{e(n)}</code>: {e(err)}</li>" for n, err in failures.items()) + "</ul>")

@@ -54,10 +54,13 @@ def test_p_c_light_preparation_coordination_duration():
     assert findings_table([run("2T", 1e7, 0.2, made=100, left=80)]).rows[4][2].startswith("no")
 
 
-def test_preparation_loss_read_from_an_out_of_reach_failure():
-    """A light case whose step h stopped (k0_init out of reach) counts with the bonds its
-    diagnosis names."""
-    error = ("StateError: phase 'h': the servo target is out of reach: sigma_x 3.1e+06 Pa ...; "
-             "12 of the 400 bonds made at f are intact")
-    rows = findings_table([], {"2T_P1e+07_k0.2_global_N200_s0_fast_x": error}).rows
+def test_preparation_loss_read_from_an_out_of_reach_stop():
+    """A light case whose step h stopped (k0_init out of reach: a physical outcome recorded
+    with its numbers in sweep_status.json) counts with the bonds its fields name."""
+    entry = {"state": "stopped", "stopped": "k0_init out of reach", "variant": "base",
+             "cementation": "2T", "pressure": 1e7, "k0_init": 0.2, "model": "global",
+             "fields": {"phase": "h", "n_bond_intact": 12, "n_bond_f": 400}}
+    rows = findings_table([], {"2T_P1e+07_k0.2_global_N200_s0_fast_x": entry}).rows
     assert "97 %" in rows[4][1] and rows[4][2].startswith("yes")
+    other = dict(entry, pressure=1e6)
+    assert findings_table([], {"x": other}).rows[4][2] == NOT_IN_STUDY

@@ -12,8 +12,9 @@ import pytest
 
 from demcore import cli
 from demcore import sweep as sweep_module
-from demcore.errors import ParameterError
-from demcore.experiment import case_name, sample_name
+from demcore.errors import ParameterError, PhysicalStop, StateError
+from demcore.experiment import case_name, sample_file
+from demcore.params import PREPARED
 from demcore.study import BASE, load_study, parse_settings, study_from_dict
 from demcore.sweep import STATUS_FILE, run_sweep
 from test_store import write_case
@@ -28,14 +29,17 @@ def fake_runner(params, out_dir, prepare_only):
     Cases of seed FAIL_SEED and preparations of seed FAIL_PREP_SEED always fail."""
     out = Path(out_dir)
     with open(out / "calls.log", "a") as log:
-        log.write(f"{'sample' if prepare_only else 'case'} "
-                  f"{sample_name(params) if prepare_only else case_name(params)}\n")
+        log.write(f"{prepare_only or 'case'} "
+                  f"{sample_file(params, prepare_only) if prepare_only else case_name(params)}\n")
     if prepare_only:
+        before = PREPARED[PREPARED.index(prepare_only) - 1] if prepare_only != "e" else None
+        if before and not (out / sample_file(params, before)).exists():
+            raise RuntimeError(f"stage {prepare_only} started before stage {before}")
         if params.seed == FAIL_PREP_SEED:
             raise RuntimeError("synthetic preparation failure")
-        (out / f"{sample_name(params)}.sample.npz").write_bytes(b"sample")
+        (out / sample_file(params, prepare_only)).write_bytes(b"sample")
         return
-    if not (out / f"{sample_name(params)}.sample.npz").exists():
+    if not (out / sample_file(params)).exists():
         raise RuntimeError("case started before its sample was prepared")
     if params.seed == FAIL_SEED:
         raise RuntimeError("synthetic failure")
@@ -117,9 +121,27 @@ def test_cases_differing_after_h_share_one_preparation(tmp_path):
     assert len(study.cases) == 6
     result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
     assert len(result.complete) == 6 and not result.failed
-    assert sorted(calls(tmp_path, "sample")) == sorted({c.sample for c in study.cases})
-    assert len(calls(tmp_path, "sample")) == 2
+    assert sorted(calls(tmp_path, "h")) == sorted({f"{c.sample}.sample.npz" for c in study.cases})
+    assert len(calls(tmp_path, "h")) == 2
+    assert len(calls(tmp_path, "g")) == len(calls(tmp_path, "e")) == 1  # k0_init acts at h
     assert sorted(calls(tmp_path, "case")) == sorted(c.name for c in study.cases)
+
+
+def test_preparation_prefixes_are_shared_as_a_tree(tmp_path):
+    """a-e depend on E_cem and P_cementation only: 2T with Em = 1000 MPa shares 13MB's
+    skeleton; f-g on the cementation and model; h on k0_init."""
+    study = study_from_dict({"grid": dict(GRID, model=["global", "constant"]),
+                             "common": {"grains": 150},
+                             "variants": [{"name": "E1000", "grid": {"cementation": ["2T"]},
+                                           "set": {"young_override": 1e9}}]})
+    assert len(study.cases) == 12
+    result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    assert len(result.complete) == 12 and not result.failed
+    assert len(calls(tmp_path, "e")) == 2            # E_cem 300 and 1000 MPa
+    assert len(calls(tmp_path, "g")) == 6            # (2T, 13MB, 2T at 1 GPa) x 2 models
+    assert len(calls(tmp_path, "h")) == 12
+    order = [line.split()[0] for line in (tmp_path / "calls.log").read_text().splitlines()]
+    assert order.index("case") < order.index("e", 1)  # depth first: a case before the next skeleton
 
 
 def test_interrupted_sweep_resumes_without_redoing_finished_cases(tmp_path):
@@ -137,7 +159,7 @@ def test_interrupted_sweep_resumes_without_redoing_finished_cases(tmp_path):
     assert sorted(second) == sorted(set(c.name for c in study.cases) - set(finished))
     assert interrupted in second and not set(finished) & set(second)
     assert sorted(result.skipped) == sorted(finished) and len(result.complete) == 4
-    assert len(calls(tmp_path, "sample")) == 4  # samples are not prepared twice
+    assert [len(calls(tmp_path, s)) for s in PREPARED] == [2, 2, 4]  # nothing prepared twice
     status = json.loads((tmp_path / STATUS_FILE).read_text())
     assert all(status["cases"][name]["wall_time_s"] >= 0 for name in finished)  # kept
     again = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
@@ -178,18 +200,20 @@ def test_failed_preparation_fails_only_its_cases(tmp_path):
     result = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
     bad = {c.name for c in study.cases if c.params.seed == FAIL_PREP_SEED}
     assert set(result.failed) == bad and len(result.complete) == 4
-    assert all(e.startswith("preparation failed: RuntimeError") for e in result.failed.values())
+    assert all(e.startswith("preparation failed at step e: RuntimeError")
+               for e in result.failed.values())
     assert not set(calls(tmp_path, "case")) & bad
-    assert len(calls(tmp_path, "sample")) == 4 + 2 * 4  # each bad one tried twice
+    assert len(calls(tmp_path, "e")) == 2 + 2 * 2  # each bad skeleton tried twice
+    assert len(calls(tmp_path, "h")) == 4
     status = json.loads((tmp_path / STATUS_FILE).read_text())
-    assert sum(s["state"] == "failed" for s in status["samples"].values()) == 4
+    assert sum(s["state"] == "failed" for s in status["samples"].values()) == 2
 
 
 def test_runner_that_leaves_no_complete_file_is_a_failure(tmp_path):
     result = run_sweep(small_study(), tmp_path, workers=0, runner=lambda *args: None,
                        progress=False)
     assert len(result.failed) == 4
-    assert all("sample" in error for error in result.failed.values())
+    assert all("wrote no prepared state" in error for error in result.failed.values())
 
 
 def test_cli_sweep(tmp_path, monkeypatch, capsys):
@@ -219,3 +243,38 @@ def test_dask_is_needed_only_for_a_scheduler_or_cluster(tmp_path):
                                                                       "n_workers": 2}}})
     result = run_sweep(study, tmp_path, runner=fake_runner, progress=False)
     assert len(result.complete) == 4 and not result.failed
+
+
+def test_sweep_refuses_a_folder_begun_by_other_code(tmp_path):
+    """A long run records the code that made it; resuming under other code is refused."""
+    study = small_study()
+    run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    assert len(status["code"]["source"]) == 12
+    status["code"]["source"] = "0" * 12
+    (tmp_path / STATUS_FILE).write_text(json.dumps(status))
+    with pytest.raises(StateError, match="other debond code"):
+        run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+
+
+def stopping_runner(params, out_dir, prepare_only):
+    """fake_runner, but step h of k0_init 0.2 is out of reach (a physical stop)."""
+    if prepare_only == "h" and params.k0_init == 0.2:
+        raise PhysicalStop("phase 'h': the servo target is out of reach", "k0_init out of reach",
+                           {"phase": "h", "n_bond_intact": 3, "n_bond_f": 10})
+    fake_runner(params, out_dir, prepare_only)
+
+
+def test_physical_stop_is_an_outcome_not_a_failure(tmp_path):
+    """A stop is recorded with its reason and numbers, not retried, not run again."""
+    study = small_study()
+    result = run_sweep(study, tmp_path, workers=2, runner=stopping_runner, progress=False)
+    low = {c.name for c in study.cases if c.params.k0_init == 0.2}
+    assert set(result.stopped) == low and not result.failed and len(result.complete) == 2
+    status = json.loads((tmp_path / STATUS_FILE).read_text())
+    for name in low:
+        entry = status["cases"][name]
+        assert entry["state"] == "stopped" and entry["stopped"] == "k0_init out of reach"
+        assert entry["fields"] == {"phase": "h", "n_bond_intact": 3, "n_bond_f": 10}
+    again = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
+    assert set(again.stopped) == low and len(again.skipped) == 2
