@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 import time
@@ -18,16 +19,6 @@ import numpy as np
 from .errors import InstabilityError, OutputError, ParameterError, PhysicalStop, StateError
 
 DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=200, model="global")
-
-
-def _value(text):
-    """A --set value: int, float, 'none' or text."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return None if text.lower() == "none" else text
 
 
 class Progress:
@@ -59,15 +50,31 @@ class Progress:
 
 
 def _case_from_args(args):
+    """The case of ``debond run``: its options, then ``--set NAME=VALUE`` (any parameter,
+    the options' ones included: the --set value wins)."""
     from .params import make_case
+    from .study import parse_settings
 
-    overrides = dict(grains=args.grains, model=args.model, seed=args.seed)
-    for item in args.set or []:
-        if "=" not in item:
-            raise ParameterError(f"--set expects NAME=VALUE, got '{item}'")
-        key, text = item.split("=", 1)
-        overrides[key.strip()] = _value(text.strip())
-    return make_case(args.cementation, args.pressure, args.k0, preset=args.preset, **overrides)
+    values = dict(cementation=args.cementation, pressure=args.pressure, k0_init=args.k0,
+                  preset=args.preset, grains=args.grains, model=args.model, seed=args.seed)
+    values.update(parse_settings(args.set))
+    return make_case(values.pop("cementation"), values.pop("pressure"), values.pop("k0_init"),
+                     **values)
+
+
+def _check_options(args):
+    """Options that make_case does not see, refused before any computation."""
+    import numba
+
+    if getattr(args, "threads", None) is not None and not (
+            1 <= args.threads <= numba.config.NUMBA_NUM_THREADS):
+        raise ParameterError(f"--threads = {args.threads} must be between 1 and "
+                             f"{numba.config.NUMBA_NUM_THREADS} (the threads numba may use here)")
+    if getattr(args, "vtk_every", None) is not None and args.vtk_every < 1:
+        raise ParameterError(f"--vtk-every = {args.vtk_every} must be an integer >= 1 "
+                             "(snapshots between VTK files)")
+    if getattr(args, "out", None) is not None and not args.out.strip():
+        raise ParameterError("--out is empty: name an output folder")
 
 
 def _run(args, params=None):
@@ -126,6 +133,12 @@ def _info(args):
         ds = xr.open_dataset(args.file)
     except (OSError, ValueError) as exc:
         raise StateError(f"cannot read '{args.file}': {exc}") from exc
+    from .io import VARIABLES
+
+    missing = sorted(set(VARIABLES) - set(ds.data_vars))
+    if missing or ds.sizes.get("step", 0) == 0:
+        raise StateError(f"'{args.file}' is not a debond result (it lacks "
+                         f"{missing[:4] + ['...'] if len(missing) > 4 else missing or 'snapshots'})")
     print(summary(ds))
     print("\nvariables: " + ", ".join(f"{n} [{ds[n].attrs.get('units', '?')}]"
                                      for n in ds.data_vars))
@@ -186,6 +199,8 @@ def parser():
                        help="override a parameter of every case (e.g. --set grains=300)")
     sweep.add_argument("--variants", default=None, metavar="NAMES",
                        help="run only these variants, comma-separated ('base': the grid)")
+    sweep.add_argument("--force", action="store_true",
+                       help="run a study of more cases than the sweep takes by default")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     report = sub.add_parser("report", help="figures and report.html of a sweep's folder")
     report.add_argument("dir", help="the sweep's output folder")
@@ -214,10 +229,28 @@ def _terminated(signum, frame):
     raise KeyboardInterrupt
 
 
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _join_negative_values(argv):
+    """``--pressure -1e6`` as ``--pressure=-1e6``: argparse takes a token that starts with
+    '-' and is not a plain decimal for an option, and would refuse the value without saying
+    why; joined, the value reaches the range check that names the parameter."""
+    out = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv=None):
+    argv = _join_negative_values(sys.argv[1:] if argv is None else list(argv))
     args = parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _terminated)
     try:
+        _check_options(args)
         {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep,
          "report": _report}[args.command](args)
     except PhysicalStop as exc:  # an outcome of the physics, not a failure of the code

@@ -149,6 +149,13 @@ class Simulation:
     # --- neighbour list -------------------------------------------------------------------
     def _rebuild(self):
         g = self.grains
+        if not (np.all(np.isfinite(g.pos)) and np.all(np.isfinite(g.radius))):
+            # the cell search indexes arrays with floor(pos / cell): refuse before it
+            bad = np.flatnonzero(~np.all(np.isfinite(g.pos), axis=1))
+            raise InstabilityError(
+                f"non-finite position of grain {bad[0] if len(bad) else '?'} ({len(bad)} "
+                f"grains) at step {self.step}, before the neighbour search: the state is "
+                "not usable (a corrupt checkpoint, or an integration that blew up)")
         self.pairs = neighbours.rebuild(self.pairs, g.pos, g.radius, self.skin)
         self._pos_ref = g.pos.copy()
         self._radius_ref = g.radius.copy()

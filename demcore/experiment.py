@@ -3,7 +3,10 @@
 Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
 
 - ``NAME.nc``: the results, an xarray Dataset (``io.VARIABLES``), rewritten atomically after
-  every snapshot; attribute ``status`` is ``running`` until the last bond is gone;
+  every snapshot; attribute ``status`` is ``running``, then ``complete`` once the last bond is
+  gone (or ``stopped: max_snapshots (...)`` if the cap on increments came first);
+- ``NAME.lock`` while a process runs the case (host, pid): a second run of the same case
+  into the same folder is refused, a lock left by a killed run is taken over;
 - ``NAME.checkpoint.npz``: the full state after the last snapshot, from which the same command
   resumes a killed case bit for bit; at the end it becomes
 - ``NAME.final.npz``: the state once every bond is gone (:func:`load_state` reads it), for
@@ -32,6 +35,7 @@ from .engine import Simulation
 from .errors import StateError
 from .oedometer import Oedometer
 from .params import PREPARED, CaseParams
+from .state import INTACT
 from .prepare import confine, flat_record, load_lateral, skeleton
 from .vtk import write_vtk
 
@@ -90,21 +94,34 @@ def prepared(params: CaseParams, out: Path, *, until: str = "h", progress=None, 
     have = [s for s in stages if (out / sample_file(params, s)).exists()]
     done = have[-1] if have else None
     if done is None:
-        t0 = time.perf_counter()
-        oedo, rng, record = skeleton(params, progress)
-        record["wall_time"] = time.perf_counter() - t0
-        done = _store(out, "e", oedo, rng, record, tell)
+        with _stage_lock(out, params, "e"):
+            t0 = time.perf_counter()
+            oedo, rng, record = skeleton(params, progress)
+            record["wall_time"] = time.perf_counter() - t0
+            done = _store(out, "e", oedo, rng, record, tell)
     oedo, rng, record = _load_stage(out / sample_file(params, done), params, done)
     for stage in stages[stages.index(done) + 1:]:
-        t0 = time.perf_counter()
-        if stage == "g":
-            confine(oedo, rng, record, progress)
-        else:
-            load_lateral(oedo, record, progress)
-        record["wall_time"] += time.perf_counter() - t0
-        _store(out, stage, oedo, rng, record, tell)
+        with _stage_lock(out, params, stage):
+            t0 = time.perf_counter()
+            if stage == "g":
+                confine(oedo, rng, record, progress)
+            else:
+                load_lateral(oedo, record, progress)
+            record["wall_time"] += time.perf_counter() - t0
+            _store(out, stage, oedo, rng, record, tell)
         oedo, rng, record = _load_stage(out / sample_file(params, stage), params, stage)
     return oedo, record, out / sample_file(params, until)
+
+
+def finished(status) -> bool:
+    """Whether a results file's ``status`` says the case has ended: ``complete`` (every bond
+    gone) or ``stopped: REASON`` (e.g. the max_snapshots cap reached with bonds left)."""
+    return status == "complete" or str(status).startswith("stopped:")
+
+
+def _stage_lock(out, params, stage):
+    name = sample_file(params, stage)
+    return io.Lock(out / f"{name}.lock", f"the preparation stage '{name}'")
 
 
 def _store(out, stage, oedo, rng, record, tell):
@@ -157,9 +174,13 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
     Dataset (None with ``prepare_only``: True or 'h' stops after the prepared sample, 'e' or
     'g' after that stored stage). ``progress(event, **info)`` is told of every equilibrium
     check and snapshot (the CLI draws its progress bar from it)."""
+    if from_sample:  # refused before anything is written
+        sample = Path(from_sample)
+        if not sample.exists():
+            raise StateError(f"prepared sample '{sample}' does not exist")
+        check_sample(sample, io.load_checkpoint(sample)[1], params)
     out = io.check_writable(out_dir)
     name = case_name(params)
-    nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
     until = "h" if prepare_only is True else prepare_only
     if until and until not in PREPARED:
         raise StateError(f"prepare_only = {prepare_only!r}: expected True or one of "
@@ -172,25 +193,34 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
     if until:
         prepared(params, out, until=until, progress=on_check, tell=tell)
         return None
+    with io.Lock(out / f"{name}.lock", f"case '{name}'"):
+        return _dissolve(params, out, name, from_sample, vtk_every, tell, on_check)
+
+
+def _dissolve(params, out, name, from_sample, vtk_every, tell, on_check):
+    """run_case from the prepared sample (or the checkpoint) to the last bond."""
+    nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
     if nc.exists() and not ckpt.exists():
         done = xr.load_dataset(nc)
-        if done.attrs.get("status") == "complete":
+        if finished(done.attrs.get("status")):
             tell("complete", path=str(nc))
             return done
     if ckpt.exists() and nc.exists():
         oedo, meta = load_state(ckpt, params)
         diss = Dissolution(**meta["dissolution"])
         writer = io.ResultWriter.resume(nc, params)
+        if len(writer.snapshots) < meta["n_snapshots"]:
+            raise StateError(
+                f"'{nc.name}' holds {len(writer.snapshots)} snapshots but its checkpoint "
+                f"'{ckpt.name}' was taken after {meta['n_snapshots']}: they are not of one run "
+                f"(two runs wrote here at once?); delete both to run the case again")
         writer.snapshots = writer.snapshots[:meta["n_snapshots"]]
         record = meta["record"]
         tell("resume", snapshots=len(writer.snapshots))
     else:
         if from_sample:
             sample = Path(from_sample)
-            if not sample.exists():
-                raise StateError(f"prepared sample '{sample}' does not exist")
             oedo, meta = load_state(sample, params)
-            check_sample(sample, meta, params)
             record = meta["record"]
             tell("sample", path=str(sample))
         else:
@@ -209,7 +239,10 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         save_state(ckpt, oedo, record, dissolution=diss.as_meta(),
                    n_snapshots=len(writer.snapshots))
         tell("snapshot", snapshot=snap, increments=diss.increments)
-    writer.attrs["status"] = "complete"
+    left = oedo.sim.bonds.count(INTACT)
+    writer.attrs["status"] = "complete" if left == 0 else (
+        f"stopped: max_snapshots ({left} of {diss.n_bond0} bonds left after "
+        f"{diss.increments} increments)")
     writer.write()
     save_state(out / f"{name}.final.npz", oedo, record, dissolution=diss.as_meta(),
                n_snapshots=len(writer.snapshots))

@@ -12,7 +12,10 @@ import difflib
 import importlib.metadata
 import json
 import os
+import socket
+import sys
 import tempfile
+import time
 import tomllib
 import zipfile
 from pathlib import Path
@@ -191,9 +194,16 @@ class ResultWriter:
         return xr.Dataset(data, coords, attrs)
 
     def write(self):
-        """Write the whole Dataset to ``path`` atomically (OutputError if it cannot)."""
+        """Write the whole Dataset to ``path`` atomically (OutputError if it cannot; the
+        previous file stays as it was)."""
         ds = self.to_dataset()
-        _atomic_write(self.path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
+
+        def write(tmp):
+            try:
+                ds.to_netcdf(tmp, engine="netcdf4")
+            except RuntimeError as exc:  # netCDF4's HDF errors (a full disk) are not OSError
+                raise OSError(f"netCDF: {exc}") from exc
+        atomic_write(self.path, write)
 
 
 def save_checkpoint(path, arrays, meta):
@@ -222,7 +232,7 @@ def save_checkpoint(path, arrays, meta):
     def write(tmp):
         with open(tmp, "wb") as fh:
             np.savez(fh, **arrays, **{_META_KEY: np.array(text)})
-    _atomic_write(Path(path), write)
+    atomic_write(Path(path), write)
 
 
 def load_checkpoint(path):
@@ -231,8 +241,15 @@ def load_checkpoint(path):
         with np.load(path, allow_pickle=False) as npz:
             meta = json.loads(str(npz[_META_KEY]))
             arrays = {name: npz[name] for name in npz.files if name != _META_KEY}
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-        raise StateError(f"cannot read checkpoint '{path}': {exc}") from exc
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise StateError(f"cannot read checkpoint '{path}': {exc or type(exc).__name__} "
+                         "(an empty or truncated file: delete it to start that part again)"
+                         ) from exc
+    bad = [name for name, value in arrays.items()
+           if value.dtype.kind == "f" and not np.all(np.isfinite(value))]
+    if bad:
+        raise StateError(f"checkpoint '{path}' holds non-finite values in {bad}: it is "
+                         "corrupt; delete it to start that part again")
     return arrays, meta
 
 
@@ -265,7 +282,73 @@ def debond_version():
         return "unknown"
 
 
-def _atomic_write(path, write):
+class Lock:
+    """An exclusive claim of one process on an output (a case, a stored stage, a sweep's
+    folder): the file ``PATH`` holds the owner's host, pid and start time, made with
+    O_EXCL (atomic on local and network file systems). A lock left by a process that is gone
+    (same host, pid no longer running) is taken over with a message on stderr; one held by a
+    live process, or by a process on another host (which cannot be checked from here), is
+    refused with its owner named. ``with Lock(path): ...`` releases it at the end."""
+
+    def __init__(self, path, what):
+        self.path, self.what = Path(path), what
+        self.owner = {"host": socket.gethostname(), "pid": os.getpid(),
+                      "since": datetime.datetime.now(datetime.timezone.utc)
+                      .isoformat(timespec="seconds")}
+
+    def __enter__(self):
+        text = json.dumps(self.owner)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                held = self._held_by()
+                if held is not None:
+                    raise StateError(
+                        f"{self.what} is being written by process {held.get('pid')} on "
+                        f"{held.get('host')} since {held.get('since')} (lock '{self.path}'); "
+                        "wait for it to end, or delete the lock if that run is gone") from None
+                with contextlib.suppress(FileNotFoundError):
+                    self.path.unlink()
+                continue
+            except OSError as exc:
+                raise OutputError(f"cannot write the lock '{self.path}': {exc}") from exc
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            return self
+        raise StateError(f"cannot take the lock '{self.path}': another process keeps "
+                         "taking it")
+
+    def __exit__(self, *exc):
+        with contextlib.suppress(OSError, ValueError):
+            if json.loads(self.path.read_text()) == self.owner:
+                self.path.unlink()
+
+    def _held_by(self):
+        """The owner of an existing lock if it may still be running, else None (stale)."""
+        try:
+            held = json.loads(self.path.read_text())
+            pid, host = int(held["pid"]), str(held["host"])
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, KeyError, TypeError):
+            # half-written by a process killed between open and write: stale once old
+            age = time.time() - self.path.stat().st_mtime if self.path.exists() else 1e9
+            return None if age > 10 else {"pid": "?", "host": "?", "since": "just now"}
+        if host != self.owner["host"]:
+            return held
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            print(f"debond: taking over the lock '{self.path}' of process {pid}, which is "
+                  "gone", file=sys.stderr)
+            return None
+        except PermissionError:
+            return held
+        return held
+
+
+def atomic_write(path, write):
     """Run ``write(tmp)`` on ``path.tmp`` beside path, sync it, and move it over path."""
     tmp = path.with_name(path.name + ".tmp")
     try:

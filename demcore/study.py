@@ -30,6 +30,7 @@ ParameterError naming the table, the key and the allowed range.
 """
 import dataclasses
 import itertools
+import re
 import tomllib
 from pathlib import Path
 
@@ -48,7 +49,11 @@ JOBQUEUE = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
             "moab": "MoabCluster"}
 """``[cluster] kind`` -> dask-jobqueue class ('local' is distributed.LocalCluster)."""
 
+#: cases a sweep runs without --force (the paper's grid is 160)
+MAX_CASES = 2000
+
 _DEFAULT_AXES = {"model": ["global"], "seed": [0]}
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 _KEYS = {"study file": {"study", "grid", "common", "variants", "cluster"},
          "[study]": {"name", "description", "preset", "threads"},
          "[[variants]]": {"name", "description", "grid", "set"},
@@ -98,7 +103,7 @@ class Study:
             chosen, key=lambda c: list(variants).index(c.variant))))
 
 
-def load_study(path, overrides=None):
+def load_study(path, overrides=None, max_cases=MAX_CASES):
     """Read a study file (TOML, module docstring) into a :class:`Study`.
 
     ``overrides`` (dict, e.g. ``{'grains': 300}``) replace or add values of ``[common]``;
@@ -107,69 +112,92 @@ def load_study(path, overrides=None):
     """
     path = Path(path)
     try:
-        spec = tomllib.loads(path.read_text())
+        spec = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ParameterError(f"cannot read study file '{path}': {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"study file '{path}' is not UTF-8 text (byte {exc.start}): "
+                             "TOML files are UTF-8") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"study file '{path}' is not valid TOML: {exc}") from exc
     if overrides:
         overrides = dict(overrides)
+        grid_axes = sorted(set(overrides) & set(AXES))
+        if grid_axes:
+            raise ParameterError(f"--set {grid_axes[0]}=...: {grid_axes} are axes of the "
+                                 f"study's grid; edit [grid] in '{path}' (or use --variants)")
         head = dict(spec.get("study", {}))
         if "preset" in overrides:
             head["preset"] = overrides.pop("preset")
         spec = {**spec, "study": head, "common": {**spec.get("common", {}), **overrides}}
     try:
-        return study_from_dict(spec, default_name=path.stem)
+        return study_from_dict(spec, default_name=path.stem, max_cases=max_cases)
     except ParameterError as exc:
         raise ParameterError(f"study file '{path}': {exc}") from None
 
 
 def parse_settings(items):
-    """``['NAME=VALUE', ...]`` as a dict; VALUE is read as a TOML value (``300``, ``1e9``,
-    ``[0.5, 1.0]``, ``"total"``), else kept as text."""
+    """``['NAME=VALUE', ...]`` (``--set`` of ``debond run`` and ``debond sweep``) as a dict;
+    VALUE is read as a TOML value (``300``, ``1e9``, ``[0.5, 1.0]``, ``"total"``), ``none``
+    (any case) as None (an optional parameter's default), anything else as text."""
     settings = {}
     for item in items or []:
         name, sep, text = item.partition("=")
         if not sep or not name.strip():
             raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        text = text.strip()
+        if text.lower() == "none":
+            settings[name.strip()] = None
+            continue
         try:
-            settings[name.strip()] = tomllib.loads(f"value = {text.strip()}")["value"]
+            settings[name.strip()] = tomllib.loads(f"value = {text}")["value"]
         except tomllib.TOMLDecodeError:
-            settings[name.strip()] = text.strip()
+            settings[name.strip()] = text
     return settings
 
 
-def study_from_dict(spec, default_name="study"):
-    """Build a :class:`Study` from the parsed TOML tables ``spec`` (a dict)."""
+def study_from_dict(spec, default_name="study", max_cases=MAX_CASES):
+    """Build a :class:`Study` from the parsed TOML tables ``spec`` (a dict); a study of more
+    than ``max_cases`` cases is refused before its cases are built (None: no limit)."""
     _check_keys("study file", spec)
     head = spec.get("study", {})
     _check_keys("[study]", head)
     preset = head.get("preset", "paper")
     threads = count("[study] threads", head.get("threads", 1), least=1)
     grid = {**_DEFAULT_AXES, **_axes("[grid]", spec.get("grid", {}))}
+    name = _file_name(head["name"]) if "name" in head else str(default_name)
     missing = [axis for axis in AXES if axis not in grid]
     if missing:
         raise ParameterError(f"[grid] lacks the axes {missing}")
     common = _overrides("[common]", spec.get("common", {}))
-    cases = list(_expand(BASE, grid, common, preset))
-    names = {BASE}
     if not isinstance(spec.get("variants", []), list):
         raise ParameterError("variants must be an array of tables: write [[variants]]")
+    parts = [(BASE, grid, common)]
     for variant in spec.get("variants", []):
         _check_keys("[[variants]]", variant)
-        name = variant.get("name")
-        if not isinstance(name, str) or not name or name in names:
-            raise ParameterError(f"[[variants]] name = {name!r} must be a new, non-empty string "
-                                 f"(taken: {sorted(names)})")
-        names.add(name)
-        where = f"variant {name!r}"
-        axes = {**grid, **_axes(f"{where} grid", variant.get("grid", {}))}
-        extra = _overrides(f"{where} set", variant.get("set", {}))
-        cases += _expand(name, axes, {**common, **extra}, preset)
+        vname = variant.get("name")
+        taken = [part[0] for part in parts]
+        if not isinstance(vname, str) or not vname.strip() or vname in taken:
+            raise ParameterError(f"[[variants]] name = {vname!r} must be a new, non-empty "
+                                 f"string (taken: {sorted(taken)})")
+        where = f"variant {vname!r}"
+        axes = {**grid, **_axes(f"{where} grid", _table(f"{where} grid", variant.get("grid", {})))}
+        extra = _overrides(f"{where} set", _table(f"{where} set", variant.get("set", {})))
+        parts.append((vname, axes, {**common, **extra}))
+    size = sum(_size(axes, extra) for _, axes, extra in parts)
+    if max_cases is not None and size > max_cases:
+        raise ParameterError(f"the study has {size} cases, more than the {max_cases} a sweep "
+                             "takes without --force (each case is minutes to hours of DEM); "
+                             "check the grid, or pass --force")
     unique = {}
-    for case in cases:
-        unique.setdefault(case.name, case)
-    return Study(name=str(head.get("name", default_name)), cases=tuple(unique.values()),
+    for vname, axes, extra in parts:
+        added = 0
+        for case in _expand(vname, axes, extra, preset):
+            added += unique.setdefault(case.name, case) is case
+        if not added:
+            raise ParameterError(f"variant {vname!r} adds no case: every one of its cases is "
+                                 "already in the grid or an earlier variant")
+    return Study(name=name, cases=tuple(unique.values()),
                  threads=threads, cluster=_cluster(spec.get("cluster")),
                  description=str(head.get("description", "")))
 
@@ -189,7 +217,34 @@ def _expand(variant, axes, overrides, preset):
         yield Case(variant, params)
 
 
+def _size(axes, overrides):
+    """Number of cases of a grid (with its list-valued overrides) before any is built."""
+    n = 1
+    for axis in AXES:
+        n *= len(axes[axis])
+    for value in overrides.values():
+        n *= len(value) if isinstance(value, list) else 1
+    return n
+
+
+def _file_name(name):
+    """A study's name as one plain path component (it names the default output folder)."""
+    text = str(name)
+    if not _NAME.fullmatch(text) or text in (".", ".."):
+        raise ParameterError(f"[study] name = {text!r} must be a plain file name (letters, "
+                             "digits, '.', '_', '-'; not a path): it names the output folder")
+    return text
+
+
+def _table(where, value):
+    if not isinstance(value, dict):
+        raise ParameterError(f"{where} must be a table such as {{ pressure = [1e5] }}, "
+                             f"got {value!r}")
+    return value
+
+
 def _axes(where, table):
+    _table(where, table)
     unknown = sorted(set(table) - set(AXES))
     if unknown:
         raise ParameterError(f"{where}: unknown axes {unknown}; expected some of {list(AXES)} "
@@ -202,6 +257,7 @@ def _axes(where, table):
 
 
 def _overrides(where, table):
+    _table(where, table)
     clash = sorted(set(table) & {*AXES, "preset"})
     if clash:
         raise ParameterError(f"{where}: {clash} belong in the grid ([study] for preset)")

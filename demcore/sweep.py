@@ -29,12 +29,13 @@ from tqdm import tqdm
 
 from . import io
 from .errors import ParameterError, PhysicalStop, StateError
-from .experiment import run_case, sample_file
+from .experiment import finished, run_case, sample_file
 from .jit import source_digest
 from .params import PREPARED
-from .study import AXES, JOBQUEUE, count, load_study, parse_settings
+from .study import AXES, JOBQUEUE, MAX_CASES, count, load_study, parse_settings
 
 STATUS_FILE = "sweep_status.json"
+LOCK_FILE = "sweep.lock"  # one sweep at a time writes a folder
 ATTEMPTS = 2  # a failed task is retried once
 
 
@@ -82,12 +83,20 @@ def run_sweep(study, out_dir, *, workers=None, scheduler=None, threads=None, run
     out = io.check_writable(out_dir)
     threads = study.threads if threads is None else count("threads", threads, least=1)
     workers = None if workers is None else count("workers", workers, least=0)
-    runner = runner or run_one
+    with io.Lock(out / LOCK_FILE, f"the sweep folder '{out}'"):
+        return _run_sweep(study, out, workers, scheduler, threads, runner or run_one, progress)
+
+
+def _run_sweep(study, out, workers, scheduler, threads, runner, progress):
     status = _Status(out / STATUS_FILE, study)
     skipped = tuple(case.name for case in study.cases if _complete(out / f"{case.name}.nc"))
     # a physical stop of the same code is deterministic: it is not run again
     stopped_before = {case.name: status.previous[case.name] for case in study.cases
                       if status.previous.get(case.name, {}).get("state") == "stopped"}
+    for case in study.cases:
+        ended = _status_of(out / f"{case.name}.nc")
+        if finished(ended) and ended != "complete":
+            stopped_before[case.name] = _stop_record(ended, ended.split(":")[1].split()[0])
     todo = [case for case in study.cases
             if case.name not in skipped and case.name not in stopped_before]
     for case in study.cases:
@@ -189,9 +198,14 @@ def run_one(params, out_dir, prepare_only):
 
 def main(args):
     """``debond sweep`` (the CLI's parsed ``args``): run a study and summarise it."""
-    study = load_study(args.study, parse_settings(args.set))
-    if args.variants:
-        study = study.only([v.strip() for v in args.variants.split(",")])
+    study = load_study(args.study, parse_settings(args.set),
+                       max_cases=None if args.force else MAX_CASES)
+    if args.variants is not None:
+        names = [v.strip() for v in args.variants.split(",")]
+        if not all(names):
+            raise ParameterError(f"--variants = {args.variants!r} names an empty variant; "
+                                 "give names separated by commas, e.g. base,p_c")
+        study = study.only(names)
     out = args.out or os.path.join("results", study.name)
     print(f"debond sweep: study '{study.name}', {len(study.cases)} cases into {out}")
     result = run_sweep(study, out, workers=args.workers, scheduler=args.scheduler,
@@ -225,14 +239,17 @@ def _failure(future, task, out):
         exc = caught
     if exc is None and isinstance(task, tuple) and not (out / task[1]).exists():
         exc = StateError(f"the runner returned but wrote no prepared state '{task[1]}'")
-    elif exc is None and not isinstance(task, tuple) and not _complete(out / f"{task.name}.nc"):
-        exc = StateError(f"the runner returned but '{task.name}.nc' does not say "
-                         "status = complete")
+    elif exc is None and not isinstance(task, tuple):
+        status = _status_of(out / f"{task.name}.nc")
+        if finished(status) and status != "complete":
+            return _stop_record(status, status.split(":")[1].split()[0])
+        if status != "complete":
+            exc = StateError(f"the runner returned but '{task.name}.nc' does not say "
+                             "status = complete")
     if exc is None:
         return None
     if isinstance(exc, PhysicalStop):
-        return {"state": "stopped", "stopped": exc.reason, "fields": exc.fields,
-                "message": str(exc), "error": None, "traceback": None}
+        return _stop_record(str(exc), exc.reason, exc.fields)
     return {"state": "failed", "error": f"{type(exc).__name__}: {exc}",
             "traceback": "".join(traceback.format_exception(exc))}
 
@@ -257,13 +274,23 @@ def _plan(cases, out):
     return list(roots), {k: list(v) for k, v in children.items()}, stage_params
 
 
-def _complete(path):
-    """Whether a results file exists and says ``status = complete``."""
+def _status_of(path):
+    """The ``status`` attribute of a results file, or None where there is no readable one."""
     try:
         with xr.open_dataset(path, decode_timedelta=False) as ds:
-            return ds.attrs.get("status") == "complete"
+            return ds.attrs.get("status")
     except (OSError, ValueError):
-        return False
+        return None
+
+
+def _complete(path):
+    """Whether a results file exists and says ``status = complete``."""
+    return _status_of(path) == "complete"
+
+
+def _stop_record(message, reason, fields=None):
+    return {"state": "stopped", "stopped": reason, "fields": fields or {}, "message": message,
+            "error": None, "traceback": None}
 
 
 class _Status:
@@ -302,7 +329,7 @@ class _Status:
         text = json.dumps({"study": self.study, "updated": now, "code": self.code,
                            "cases": {**self.previous, **self.cases},
                            "samples": {**self.previous_samples, **self.samples}}, indent=1)
-        io._atomic_write(self.path, lambda tmp: tmp.write_text(text))
+        io.atomic_write(self.path, lambda tmp: tmp.write_text(text))
 
 
 def _pool(workers, scheduler, cluster, threads, n_tasks):

@@ -24,7 +24,7 @@ from reports.cases import describe, label, load_runs
 from reports.curves import delta_k0, k0_models, k0_surface, k0_variants, k0_xi, micro_xi
 from reports.fabric_plots import force_extremes, force_polar
 from reports.findings import findings_table
-from reports.stress import failure_table, friction_angle, mohr
+from reports.stress import check_phi, failure_table, friction_angle, mohr
 
 FIGURES = (k0_xi, k0_models, k0_variants, micro_xi, k0_surface, delta_k0, force_polar,
            force_extremes, rupture_modes, mohr)
@@ -55,10 +55,11 @@ def build_report(directory, out=None, *, phi_deg=None):
     Path
         The ``report.html`` written.
     """
+    check_phi(phi_deg)
     study = open_study(directory, lazy=False)
+    phi = friction_angle(study, phi_deg)
     runs = load_runs(study)
     out = io.check_writable(out or Path(directory) / "report")
-    phi = friction_angle(study, phi_deg)
     plots = []
     for draw in FIGURES:
         plot = draw(runs, phi) if draw is mohr else draw(runs)
@@ -73,7 +74,7 @@ def build_report(directory, out=None, *, phi_deg=None):
             csv.writer(fh).writerows([table.header, *table.rows])
     page = _page(study, runs, plots, tables, failures, stopped)
     target = out / "report.html"
-    io._atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
+    io.atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
     return target
 
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from demcore.errors import ParameterError
 from reports.bonds import Table
 from reports.cases import Plot, describe, empty, grid_axes, keys, label, main_runs, mpa, values
 from theory import first_failure_xi, is_failed, mohr_circle
@@ -19,10 +20,19 @@ from theory import first_failure_xi, is_failed, mohr_circle
 ENVELOPE = "C3"
 
 
+def check_phi(phi_deg):
+    """``phi_deg`` [deg] if it is None or a friction angle (0 < phi < 90), else a
+    ParameterError naming it."""
+    if phi_deg is not None and not (isinstance(phi_deg, (int, float)) and 0.0 < phi_deg < 90.0):
+        raise ParameterError(f"--phi = {phi_deg!r} deg is outside the allowed range: "
+                             "0 < phi < 90 deg (a friction angle)")
+    return phi_deg
+
+
 def friction_angle(study, phi_deg=None):
     """phi [rad] of the envelope: ``phi_deg`` [deg] if given, else atan(mu) of the study's
     contact friction (a lower bound of the packing's macroscopic angle; THEORY_ANCHORS §3)."""
-    if phi_deg is not None:
+    if check_phi(phi_deg) is not None:
         return math.radians(phi_deg)
     return math.atan(float(study.attrs.get("mu", math.tan(math.radians(20.0)))))
 

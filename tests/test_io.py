@@ -101,7 +101,7 @@ def test_crash_mid_write_keeps_the_previous_file(tmp_path, monkeypatch):
         raise RuntimeError("killed mid-write")
 
     monkeypatch.setattr(xr.Dataset, "to_netcdf", crash)
-    with pytest.raises(RuntimeError, match="killed mid-write"):
+    with pytest.raises(OutputError, match="killed mid-write"):
         writer.append(snapshot(2))
     monkeypatch.undo()
     assert seen == [tmp_path / "case.nc.tmp"]  # the tmp file, in the same folder

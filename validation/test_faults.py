@@ -129,3 +129,33 @@ def _running(pid):
             return not any(line.startswith("State:") and "Z" in line for line in fh)
     except FileNotFoundError:
         return False
+
+
+def test_two_identical_runs_at_once_one_is_refused(tmp_path):
+    """Two identical ``debond run`` started together into one folder: the second is refused
+    by the case's lock (owner named), the first ends complete with every snapshot, and the
+    results file agrees with its own record (one snapshot per increment, the start included)."""
+    cmd = [sys.executable, "-m", "demcore.cli", "run", *BASE, *TINY, "--out", str(tmp_path)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    results = [(p.wait(timeout=900), p.stderr.read()) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    refused = next(err for code, err in results if code == 2)
+    assert "is being written by process" in refused
+    ds = xr.load_dataset(next(tmp_path.glob("*.nc")))
+    assert ds.attrs["status"] == "complete" and int(ds.n_bond.values[-1]) == 0
+    assert np.all(np.diff(ds.iterations.values) > 0) and np.all(np.isfinite(ds.k0.values))
+    assert not list(tmp_path.glob("*.lock"))
+
+
+def test_snapshot_cap_is_not_called_complete(tmp_path):
+    """``--set max_snapshots=3`` stops after three increments with bonds left: the status
+    says so (``stopped: max_snapshots``), not ``complete``."""
+    res = debond("run", *BASE, *TINY, "--set", "max_snapshots=3", "--out", str(tmp_path),
+                 timeout=900)
+    assert res.returncode == 0, res.stderr
+    ds = xr.load_dataset(next(tmp_path.glob("*.nc")))
+    assert ds.attrs["status"].startswith("stopped: max_snapshots")
+    assert ds.sizes["step"] == 4 and int(ds.n_bond.values[-1]) > 0
+    assert "status: stopped: max_snapshots" in res.stdout

@@ -1,0 +1,174 @@
+"""Hostile input through the CLI, as a user types it: every probe ends in ``debond: error: ...``
+(exit code 2) naming what is wrong, before any computation; no traceback, no file written
+where the input is refused (issue 12).
+
+Each row: the command line (``{d}`` is a scratch folder with the files of :func:`scratch`),
+and a piece of the message it must print. The DEM never runs here: every probe is refused
+at the door or at the first file it reads.
+"""
+import json
+import os
+import socket
+
+import numpy as np
+import pytest
+
+from demcore import cli
+from demcore.experiment import case_name
+from demcore.io import save_checkpoint
+from demcore.params import make_case
+
+RUN = "run --cementation 13MB --pressure 1e6 --k0 0.7 --grains 60 --preset fast --quiet"
+OUT = "--out {d}/out"
+
+PROBES = [
+    # numbers out of range, with and without '='
+    (f"{RUN.replace('1e6', '-1e6')} {OUT}", "pressure = -1000000.0 Pa is outside the allowed"),
+    (f"{RUN.replace('--pressure 1e6', '--pressure=-1e6')} {OUT}", "pressure = -1000000.0 Pa"),
+    (f"{RUN.replace('0.7', '5')} {OUT}", "k0_init = 5.0 is outside the allowed range"),
+    (f"{RUN.replace('0.7', '-0.5')} {OUT}", "k0_init = -0.5 is outside the allowed range"),
+    (f"{RUN.replace('60', '3')} {OUT}", "grains = 3 is outside the allowed range"),
+    (f"{RUN.replace('1e6', 'nan')} {OUT}", "pressure = nan Pa is outside the allowed range"),
+    (f"{RUN.replace('1e6', '-inf')} {OUT}", "pressure = -inf Pa is outside the allowed range"),
+    # choices, with the close one suggested
+    (f"{RUN.replace('13MB', '13mb')} {OUT}", "did you mean '13MB'?"),
+    (f"{RUN} --model globl {OUT}", "unknown model 'globl'"),
+    (f"{RUN.replace('fast', 'fastt')} {OUT}", "unknown preset 'fastt'"),
+    # --set: any parameter, the options' ones too, one parser for run and sweep
+    (f"{RUN} --set preset=fastt {OUT}", "unknown preset 'fastt'"),
+    (f"{RUN} --set cementation=2X {OUT}", "unknown cementation '2X'"),
+    (f"{RUN} --set pressure=-5 {OUT}", "pressure = -5.0 Pa is outside the allowed range"),
+    (f"{RUN} --set k0_init=9 {OUT}", "k0_init = 9.0 is outside the allowed range"),
+    (f"{RUN} --set presure=1e6 {OUT}", "unknown parameter 'presure'; did you mean 'pressure'?"),
+    (f"{RUN} --set damping=1.5 {OUT}", "damping = 1.5 is outside the allowed range"),
+    (f"{RUN} --set grains {OUT}", "--set expects NAME=VALUE"),
+    (f"{RUN} --set grains=many {OUT}", "grains = 'many' must be an integer"),
+    (f"{RUN} --set p_c_override=2 {OUT}", "p_c_override = 2.0 is outside the allowed range"),
+    ("run --cementation untreated --pressure 1e6 --k0 0.7 --set p_c_override=0.5 " + OUT,
+     "with cementation 'untreated'"),
+    # options the case does not see
+    (f"{RUN} --threads -2 {OUT}", "--threads = -2 must be between 1 and"),
+    (f"{RUN} --threads 0 {OUT}", "--threads = 0 must be between 1 and"),
+    (f"{RUN} --threads 100000 {OUT}", "--threads = 100000 must be between 1 and"),
+    (f"{RUN} --vtk-every 0 {OUT}", "--vtk-every = 0 must be an integer >= 1"),
+    (f"{RUN} --out ''", "--out is empty"),
+    (f"{RUN} --out /proc/debond-cannot-write", "cannot write results in '/proc/debond"),
+    (f"{RUN} --out {{d}}/afile", "it is not a directory"),
+    # files that are not what they claim
+    (f"{RUN} {OUT} --from-sample {{d}}/missing.sample.npz", "does not exist"),
+    (f"{RUN} {OUT} --from-sample {{d}}/empty.sample.npz", "an empty or truncated file"),
+    (f"{RUN} {OUT} --from-sample {{d}}/text.sample.npz", "cannot read checkpoint"),
+    (f"{RUN} {OUT} --from-sample {{d}}/nan.sample.npz", "holds non-finite values in ['g_pos']"),
+    (f"{RUN} {OUT} --from-sample {{d}}/other.sample.npz",
+     "does not match the case: cementation = '2T' in the sample, '13MB' asked"),
+    (f"{RUN} {OUT} --from-sample {{d}}/foreign.sample.npz", "holds no case parameters"),
+    (f"{RUN} --out {{d}}/locked", "is being written by process"),
+    (f"{RUN} --out {{d}}/elsewhere", "on another-host.example since"),
+    ("info {d}/foreign.nc", "is not a debond result"),
+    ("info {d}/missing.nc", "cannot read"),
+    ("info {d}/afile", "cannot read"),
+    # study files
+    ("sweep {d}/missing.toml", "cannot read study file"),
+    ("sweep {d}/broken.toml", "is not valid TOML"),
+    ("sweep {d}/latin1.toml", "is not UTF-8 text"),
+    ("sweep {d}/grid5.toml", "[grid] must be a table"),
+    ("sweep {d}/set5.toml", "variant 'v' set must be a table"),
+    ("sweep {d}/escape.toml", "[study] name = '../../escaped' must be a plain file name"),
+    ("sweep {d}/absolute.toml", "[study] name = '/tmp/abs' must be a plain file name"),
+    ("sweep {d}/huge.toml", "more than the 2000 a sweep takes without --force"),
+    ("sweep {d}/same.toml", "variant 'twin' adds no case"),
+    ("sweep {d}/axis.toml", "unknown axes ['presure']"),
+    ("sweep {d}/key.toml", "unknown keys ['nmae']"),
+    ("sweep {d}/ok.toml --variants ''", "names an empty variant"),
+    ("sweep {d}/ok.toml --variants base,,p_c", "names an empty variant"),
+    ("sweep {d}/ok.toml --variants E1000", "variants ['E1000'] are not in study"),
+    ("sweep {d}/ok.toml --set cementation=2T", "are axes of the study's grid"),
+    ("sweep {d}/ok.toml --set grains=2", "grains = 2 is outside the allowed range"),
+    ("sweep {d}/ok.toml --workers -1", "workers = -1 must be an integer >= 0"),
+    ("sweep {d}/ok.toml --threads 0", "--threads = 0 must be between 1 and"),
+    ("sweep {d}/ok.toml --out {d}/swept", "is being written by process"),
+    ("report {d}/ok-results --phi 90", "--phi = 90.0 deg is outside the allowed range"),
+    ("report {d}/missing-folder", "does not exist or is not a directory"),
+]
+
+
+def _toml(d, name, text):
+    (d / name).write_text(text, encoding="utf-8")
+
+
+def scratch(d):
+    """The files the probes read: corrupt samples and results, study files, locks."""
+    (d / "afile").write_text("not a folder, not a result")
+    (d / "empty.sample.npz").write_bytes(b"")
+    (d / "text.sample.npz").write_text("hello")
+    theirs = make_case("2T", 1e5, 0.2, grains=100, preset="fast", seed=7)
+    save_checkpoint(d / "other.sample.npz", {"g_pos": np.zeros((2, 3))},
+                    {"params": theirs.to_attrs()})
+    save_checkpoint(d / "foreign.sample.npz", {"g_pos": np.zeros((2, 3))}, {"made by": "me"})
+    np.savez(d / "nan.sample.npz", g_pos=np.array([[0.0, np.nan, 0.0]]),
+             __meta__=np.array(json.dumps({"params": {}})))
+    import xarray as xr
+
+    xr.Dataset({"t": ("x", [1.0, 2.0])}).to_netcdf(d / "foreign.nc")
+    ours = make_case("13MB", 1e6, 0.7, grains=60, preset="fast")
+    for folder, host, pid in (("locked", socket.gethostname(), os.getpid()),
+                              ("elsewhere", "another-host.example", 1)):
+        (d / folder).mkdir()
+        (d / folder / f"{case_name(ours)}.lock").write_text(json.dumps(
+            {"host": host, "pid": pid, "since": "2026-12-15T00:00:00+00:00"}))
+    (d / "swept").mkdir()
+    (d / "swept" / "sweep.lock").write_text(json.dumps(
+        {"host": socket.gethostname(), "pid": os.getpid(), "since": "now"}))
+    (d / "ok-results").mkdir()
+    grid = ('[grid]\ncementation = ["2T"]\npressure = [1e6]\nk0_init = [0.7]\n'
+            '[common]\ngrains = 60\n')
+    _toml(d, "ok.toml", '[study]\npreset = "fast"\n' + grid)
+    _toml(d, "broken.toml", "[grid\n")
+    (d / "latin1.toml").write_bytes('[study]\nname = "caf\u00e9"\n'.encode("latin-1"))
+    _toml(d, "grid5.toml", "grid = 5\n")
+    _toml(d, "set5.toml", grid + '[[variants]]\nname = "v"\nset = 5\n')
+    _toml(d, "escape.toml", '[study]\nname = "../../escaped"\n' + grid)
+    _toml(d, "absolute.toml", '[study]\nname = "/tmp/abs"\n' + grid)
+    _toml(d, "huge.toml", "[grid]\ncementation = [\"2T\"]\npressure = [1e6]\n"
+          f"k0_init = [0.7]\nseed = {list(range(3000))}\n")
+    _toml(d, "same.toml", grid + '[[variants]]\nname = "twin"\ngrid = { k0_init = [0.7] }\n')
+    _toml(d, "axis.toml", grid + '[[variants]]\nname = "v"\ngrid = { presure = [1e5] }\n')
+    _toml(d, "key.toml", grid + '[[variants]]\nnmae = "v"\n')
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    d = tmp_path_factory.mktemp("hostile")
+    scratch(d)
+    return d
+
+
+@pytest.mark.parametrize("line, message", PROBES, ids=[p[0][:60] for p in PROBES])
+def test_hostile_input_gets_a_clear_message(folder, capsys, line, message):
+    import shlex
+
+    before = sorted(p.name for p in folder.rglob("*"))
+    code = cli.main(shlex.split(line.format(d=folder)))
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("debond: error: "), err
+    assert message in err, err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in folder.rglob("*")) == before  # nothing written
+
+
+def test_there_are_at_least_forty_probes():
+    assert len(PROBES) >= 40
+
+
+def test_a_stale_lock_is_taken_over_with_a_message(tmp_path, capsys):
+    """A lock left by a process that is gone (same host) is taken over and released."""
+    from demcore.io import Lock
+
+    path = tmp_path / "case.lock"
+    path.write_text(json.dumps({"host": socket.gethostname(), "pid": 2**22 + 12345,
+                                "since": "yesterday"}))
+    with Lock(path, "case 'x'"):
+        assert json.loads(path.read_text())["pid"] == os.getpid()
+    assert "taking over the lock" in capsys.readouterr().err
+    assert not path.exists()
