@@ -1,0 +1,217 @@
+"""The cost of a study, phase by phase, and of its whole grid (issue 10).
+
+    python benchmarks/bench_study.py run    OUT [--grains 3000] [--preset fast] [--workers 2]
+    python benchmarks/bench_study.py report DIR [--study studies/paper.toml] [--set NAME=VALUE]
+                                                [--workers 2] [--out FILE.md]
+
+``run`` sweeps the representative subset: one case per cementation and pressure of
+``studies/paper.toml`` (k0_init 0.7, global model, seed 0: 15 cases), at the study's size.
+``report`` reads any sweep folder (the subset, or the whole grid) and prints:
+
+1. per phase (c growth, d, e, g, h, dissolution) the DEM steps and the wall time per task
+   and the phase's share of the folder's computing time. A stored stage is one task however
+   many cases share it (its time is counted once: ``sweep_status.json``); the steps of c, d,
+   e come from the preparation record in the results files;
+2. the extrapolation to the whole grid of ``--study`` (with ``--set``): its stage tasks and
+   cases counted as the sweep plans them (:func:`demcore.sweep._plan`), each priced at the
+   measured mean of its kind of task at its pressure (the pressure sets the cost of a stage
+   most: the approach to P_cementation in d, the confinement in g), summed and divided by
+   ``--workers``;
+3. last, the measured wall time of the folder's sweep, from the first task's start (its end
+   less its wall time) to the last result written, and whether the folder holds the whole
+   grid.
+
+Machine load changes wall times but not steps: compare steps across machines.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from demcore.experiment import STAGE_SUFFIX  # noqa: E402
+from demcore.study import load_study, parse_settings  # noqa: E402
+from demcore.sweep import STATUS_FILE, _plan  # noqa: E402
+
+PHASES = ("c", "d", "e", "g", "h", "dissolution")
+STAGE_OF = {"c": "e", "d": "e", "e": "e", "g": "g", "h": "h"}
+
+
+def stage_of_file(name):
+    """The stage ('e', 'g', 'h') of a stored state's file name."""
+    return next(stage for stage, suffix in STAGE_SUFFIX.items() if name.endswith(suffix))
+
+
+def measure(folder):
+    """Tasks of a sweep folder: [(kind, pressure, wall [s], {phase: steps}, end time [s])].
+
+    kind is 'e', 'g', 'h' (a stored stage) or 'dissolution'."""
+    folder = Path(folder)
+    status = json.loads((folder / STATUS_FILE).read_text())
+    cases = status["cases"]
+    records = {}
+    for path in folder.glob("*.nc"):
+        with xr.open_dataset(path) as ds:
+            records[path.stem] = (dict(ds.attrs), int(ds.iterations.values[-1] -
+                                                      ds.iterations.values[0]))
+    # the pressure and the phase steps of each stage, from any case that used it
+    stage_info = {}
+    for name, entry in cases.items():
+        if name not in records:
+            continue
+        attrs, steps = records[name]
+        sample = attrs.get("prepared_sample", "")
+        chain = {"h": sample}
+        for stage, file in _stage_files(folder, sample, attrs).items():
+            chain[stage] = file
+        for stage, file in chain.items():
+            phases = {ph: int(attrs.get(f"prep_phase_{ph}_steps", 0)) for ph in PHASES[:5]
+                      if STAGE_OF[ph] == stage}
+            stage_info.setdefault(file, (float(attrs["pressure"]), phases))
+    tasks = []
+    for file, entry in status["samples"].items():
+        if entry.get("state") != "complete" or file not in stage_info:
+            continue
+        pressure, phases = stage_info[file]
+        end = (folder / file).stat().st_mtime if (folder / file).exists() else None
+        tasks.append((stage_of_file(file), pressure, float(entry["wall_time_s"]), phases, end))
+    for name, entry in cases.items():
+        if entry.get("state") == "complete" and name in records and "wall_time_s" in entry:
+            attrs, steps = records[name]
+            tasks.append(("dissolution", float(attrs["pressure"]), float(entry["wall_time_s"]),
+                          {"dissolution": steps}, (folder / f"{name}.nc").stat().st_mtime))
+    return tasks, status
+
+
+def _stage_files(folder, sample, attrs):
+    """The e and g files of a case: the stored files whose names its parameters give."""
+    from demcore.params import CaseParams
+    from demcore.experiment import sample_file
+
+    try:
+        params = CaseParams.from_attrs(attrs)
+    except Exception:  # noqa: BLE001 - a foreign file: no chain
+        return {}
+    return {stage: sample_file(params, stage) for stage in ("e", "g")}
+
+
+def phase_table(tasks):
+    """Rows (phase, tasks, steps per task, wall per task [s], share of the total)."""
+    total = sum(t[2] for t in tasks) or 1.0
+    rows = []
+    for kind in ("e", "g", "h", "dissolution"):
+        chosen = [t for t in tasks if t[0] == kind]
+        if not chosen:
+            continue
+        wall = sum(t[2] for t in chosen)
+        phases = [ph for ph in PHASES if (STAGE_OF.get(ph) == kind or ph == kind)]
+        for ph in phases:
+            steps = [t[3].get(ph, 0) for t in chosen]
+            rows.append((ph, len(chosen), statistics.mean(steps),
+                         wall / len(chosen) if len(phases) == 1 else None,
+                         wall / total if ph == phases[-1] else None))
+        if len(phases) > 1:
+            rows.append((f"  stage {kind} ({'+'.join(phases)})", len(chosen), None,
+                         wall / len(chosen), wall / total))
+    return rows
+
+
+def extrapolate(tasks, study, workers):
+    """(tasks by kind in the whole grid, predicted computing time [s], predicted wall [s])."""
+    roots, children, stage_params = _plan(list(study.cases), Path("/nonexistent"))
+    by = defaultdict(list)
+    for kind, pressure, wall, *_ in tasks:
+        by[kind, pressure].append(wall)
+        by[kind, None].append(wall)
+    need = [(stage, params.pressure) for (stage, _), params in stage_params.items()]
+    need += [("dissolution", case.params.pressure) for case in study.cases]
+    counts = defaultdict(int)
+    cost = 0.0
+    for kind, pressure in need:
+        counts[kind] += 1
+        walls = by.get((kind, pressure)) or by.get((kind, None)) or [0.0]
+        cost += statistics.mean(walls)
+    return dict(counts), cost, cost / workers
+
+
+def measured_wall(tasks):
+    """(start, end) [s since the epoch] of the folder's sweep, from its tasks' ends and walls."""
+    timed = [(t[4] - t[2], t[4]) for t in tasks if t[4] is not None]
+    return (min(s for s, _ in timed), max(e for _, e in timed)) if timed else (None, None)
+
+
+def report(args):
+    tasks, status = measure(args.dir)
+    if not tasks:
+        raise SystemExit(f"{args.dir}: no finished task to measure")
+    lines = [f"# Cost of the study in {args.dir}", "",
+             f"{sum(t[0] == 'dissolution' for t in tasks)} dissolutions and "
+             f"{sum(t[0] != 'dissolution' for t in tasks)} stored preparation stages measured "
+             f"(code {status.get('code', {}).get('commit', '?')}).", "",
+             "| phase | tasks | DEM steps per task | wall per task [s] | share of the time |",
+             "|---|---|---|---|---|"]
+    for ph, n, steps, wall, share in phase_table(tasks):
+        lines.append(f"| {ph} | {n} | {'' if steps is None else f'{steps:,.0f}'} | "
+                     f"{'' if wall is None else f'{wall:.1f}'} | "
+                     f"{'' if share is None else f'{100 * share:.0f} %'} |")
+    study = load_study(args.study, parse_settings(args.set))
+    counts, cost, wall = extrapolate(tasks, study, args.workers)
+    lines += ["", f"Whole grid of {args.study} ({len(study.cases)} cases): "
+              + ", ".join(f"{n} {k} tasks" for k, n in counts.items())
+              + f"; predicted computing time {cost / 3600:.2f} h, "
+              f"{wall / 60:.0f} min wall on {args.workers} workers."]
+    start, end = measured_wall(tasks)
+    done = sum(t[0] == "dissolution" for t in tasks)
+    whole = done == len(study.cases)
+    lines += ["", f"Measured wall time of this folder's sweep: {(end - start) / 60:.1f} min for "
+              f"{done} of {len(study.cases)} cases"
+              + (" (the whole grid)." if whole else " (not the whole grid).")]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+
+
+def run(args):
+    from demcore.study import study_from_dict
+    from demcore.sweep import run_sweep
+
+    paper = load_study(ROOT / "studies" / "paper.toml")
+    grid = {axis: sorted({getattr(c.params, axis) for c in paper.cases if c.variant == "base"})
+            for axis in ("cementation", "pressure")}
+    study = study_from_dict({"study": {"name": "bench_study", "preset": args.preset},
+                             "grid": {**grid, "k0_init": [0.7], "model": ["global"], "seed": [0]},
+                             "common": {"grains": args.grains}})
+    result = run_sweep(study, args.out, workers=args.workers)
+    print(f"{len(result.complete)} complete, {len(result.stopped)} stopped, "
+          f"{len(result.failed)} failed: python benchmarks/bench_study.py report {args.out}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("out")
+    r.add_argument("--grains", type=int, default=3000)
+    r.add_argument("--preset", default="fast")
+    r.add_argument("--workers", type=int, default=2)
+    p = sub.add_parser("report")
+    p.add_argument("dir")
+    p.add_argument("--study", default=str(ROOT / "studies" / "paper.toml"))
+    p.add_argument("--set", action="append", default=["grains=3000", "preset=fast"])
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    {"run": run, "report": report}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
