@@ -21,7 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from validation.yade_crosscheck import load_fixture, simulation_from_state  # noqa: E402
+from demcore.yade import load_fixture, simulation_from_state  # noqa: E402
 
 
 def engine_rate(path, threads, steps):

@@ -115,9 +115,9 @@ def phase_table(tasks):
         phases = [ph for ph in PHASES if (STAGE_OF.get(ph) == kind or ph == kind)]
         for ph in phases:
             steps = [t[3].get(ph, 0) for t in chosen]
+            alone = len(phases) == 1
             rows.append((ph, len(chosen), statistics.mean(steps),
-                         wall / len(chosen) if len(phases) == 1 else None,
-                         wall / total if ph == phases[-1] else None))
+                         wall / len(chosen) if alone else None, wall / total if alone else None))
         if len(phases) > 1:
             rows.append((f"  stage {kind} ({'+'.join(phases)})", len(chosen), None,
                          wall / len(chosen), wall / total))

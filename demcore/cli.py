@@ -88,7 +88,8 @@ def _run(args, params=None):
     bar = Progress(not args.quiet)
     try:
         ds = run_case(params, args.out, prepare_only=args.prepare_only,
-                      from_sample=args.from_sample, vtk_every=args.vtk_every, progress=bar)
+                      from_sample=args.from_sample, from_yade=args.from_yade,
+                      vtk_every=args.vtk_every, progress=bar)
     finally:
         bar.close()
     if ds is None:
@@ -167,6 +168,8 @@ def parser():
         p.add_argument("--prepare-only", action="store_true",
                        help="stop after step h and write the prepared sample")
         p.add_argument("--from-sample", default=None, help="start from this prepared sample")
+        p.add_argument("--from-yade", default=None, metavar="STATE.npz",
+                       help="dissolve a YADE sample after step h (benchmarks/yade_driver.py)")
         p.add_argument("--vtk-every", type=int, default=None,
                        help="write grains and bonds as VTK every N snapshots")
 

@@ -69,7 +69,7 @@ class Dissolution:
         self.dissolved_surface += da
         oedo.update_moduli()
         oedo.equilibrate(f"dissolution {self.increments + 1}", min_checks=p.min_checks,
-                         progress=progress)
+                         cap=p.equilibrium_cap, progress=progress)
         self.increments += 1
         self.wall_time += time.perf_counter() - t0
         return self.snapshot(oedo)

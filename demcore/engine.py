@@ -62,8 +62,8 @@ def make_stepper(features: Features):
         (pi, pj, active, born, normal, un, fn, fs, kn, ks, kr, ktw, tan_phi, q1_0, q2_0,
          twist, bending, bond) = pair_arrays
         b_area, b_mode, b_step = bond_arrays
-        w_coord, w_vel, w_force, w_young, w_ks_ratio, w_tan_phi, w_servo, w_target, w_vmax = \
-            wall_arrays
+        (w_coord, w_vel, w_force, w_young, w_ks_ratio, w_tan_phi, w_servo, w_target, w_vmax,
+         w_place) = wall_arrays
         c_active, c_sign, c_un, c_fn, c_fs, c_kn, c_ks, c_tan_phi = wcontact_arrays
         f_pair, t1_pair, t2_pair, f_wall = work
         for s in range(nsteps):
@@ -83,7 +83,8 @@ def make_stepper(features: Features):
             counts[3] += erased
             accumulate(pi, pj, f_pair, t1_pair, t2_pair, f_wall, force, torque, w_force)
             if SERVO:
-                servo(w_coord, w_vel, w_force, w_servo, w_target, w_vmax, kp, dt)
+                servo(w_coord, w_vel, w_force, w_servo, w_target, w_vmax, w_place, kp, dt, pos,
+                      radius)
             bad = newton(dt, gravity[0], gravity[1], gravity[2], damping, pos, vel, angvel,
                          ori, mass, inertia, force, torque, w_coord, w_vel, GRAVITY, DAMPING,
                          MOMENTS)
@@ -214,7 +215,7 @@ class Simulation:
                  p.ktw, p.tan_phi, p.q1_0, p.q2_0, p.twist, p.bending, p.bond),
                 (b.area, b.mode, b.step),
                 (w.coord, w.vel, w.force, w.young, w.ks_ratio, w.tan_phi, w.servo, w.target,
-                 w.vmax),
+                 w.vmax, w.place),
                 (c.active, c.sign, c.un, c.fn, c.fs, c.kn, c.ks, c.tan_phi),
                 self._work, self.counts)
             done += k

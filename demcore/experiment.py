@@ -38,6 +38,7 @@ from .params import PREPARED, CaseParams
 from .state import INTACT
 from .prepare import confine, flat_record, load_lateral, skeleton
 from .vtk import write_vtk
+from .yade import oedometer_from_yade
 
 
 def _digest(attrs: dict) -> str:
@@ -169,16 +170,22 @@ def load_state(path, params: CaseParams):
 
 
 def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=None,
-             vtk_every=None, progress=None) -> xr.Dataset | None:
+             from_yade=None, vtk_every=None, progress=None) -> xr.Dataset | None:
     """Run one case into ``out_dir`` (resuming it if a checkpoint is there) and return its
     Dataset (None with ``prepare_only``: True or 'h' stops after the prepared sample, 'e' or
-    'g' after that stored stage). ``progress(event, **info)`` is told of every equilibrium
-    check and snapshot (the CLI draws its progress bar from it)."""
+    'g' after that stored stage). ``from_sample``: a prepared sample of debond;
+    ``from_yade``: a YADE state after h (:func:`demcore.yade.oedometer_from_yade`), whose
+    dissolution debond runs. ``progress(event, **info)`` is told of every equilibrium check
+    and snapshot (the CLI draws its progress bar from it)."""
+    if from_sample and from_yade:
+        raise StateError("give --from-sample or --from-yade, not both")
     if from_sample:  # refused before anything is written
         sample = Path(from_sample)
         if not sample.exists():
             raise StateError(f"prepared sample '{sample}' does not exist")
         check_sample(sample, io.load_checkpoint(sample)[1], params)
+    if from_yade:
+        oedometer_from_yade(from_yade, params)  # refused before anything is written
     out = io.check_writable(out_dir)
     name = case_name(params)
     until = "h" if prepare_only is True else prepare_only
@@ -194,14 +201,16 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         prepared(params, out, until=until, progress=on_check, tell=tell)
         return None
     with io.Lock(out / f"{name}.lock", f"case '{name}'"):
-        return _dissolve(params, out, name, from_sample, vtk_every, tell, on_check)
+        return _dissolve(params, out, name, from_sample or from_yade, bool(from_yade), vtk_every,
+                         tell, on_check)
 
 
-def _dissolve(params, out, name, from_sample, vtk_every, tell, on_check):
+def _dissolve(params, out, name, from_sample, yade, vtk_every, tell, on_check):
     """run_case from the prepared sample (or the checkpoint) to the last bond."""
     nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
     if nc.exists() and not ckpt.exists():
-        done = xr.load_dataset(nc)
+        with io.NETCDF_LOCK:
+            done = xr.load_dataset(nc)
         if finished(done.attrs.get("status")):
             tell("complete", path=str(nc))
             return done
@@ -218,7 +227,11 @@ def _dissolve(params, out, name, from_sample, vtk_every, tell, on_check):
         record = meta["record"]
         tell("resume", snapshots=len(writer.snapshots))
     else:
-        if from_sample:
+        if yade:
+            sample = Path(from_sample)
+            oedo, record = oedometer_from_yade(sample, params)
+            tell("sample", path=str(sample))
+        elif from_sample:
             sample = Path(from_sample)
             oedo, meta = load_state(sample, params)
             record = meta["record"]
@@ -247,7 +260,8 @@ def _dissolve(params, out, name, from_sample, vtk_every, tell, on_check):
     save_state(out / f"{name}.final.npz", oedo, record, dissolution=diss.as_meta(),
                n_snapshots=len(writer.snapshots))
     ckpt.unlink(missing_ok=True)
-    return xr.load_dataset(nc)
+    with io.NETCDF_LOCK:
+        return xr.load_dataset(nc)
 
 
 def run(cementation, pressure, k0_init, *, out_dir="results", **options) -> xr.Dataset:

@@ -15,6 +15,7 @@ import os
 import socket
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 import zipfile
@@ -27,6 +28,11 @@ import xarray as xr
 from .errors import OutputError, ParameterError, StateError
 from .fabric import PLANES
 from .params import CaseParams
+
+
+NETCDF_LOCK = threading.Lock()
+"""Held around every netCDF read and write of debond: the HDF5 library is not thread-safe,
+and a sweep on thread workers (dask with processes=False) writes several files at once."""
 
 
 class Variable(NamedTuple):
@@ -144,7 +150,8 @@ class ResultWriter:
         """
         path = Path(path)
         try:
-            ds = xr.load_dataset(path, decode_timedelta=False)
+            with NETCDF_LOCK:
+                ds = xr.load_dataset(path, decode_timedelta=False)
         except (OSError, ValueError) as exc:
             raise StateError(f"cannot reopen results file '{path}': {exc}") from exc
         _check_same_params(path, ds.attrs, params)
@@ -200,7 +207,8 @@ class ResultWriter:
 
         def write(tmp):
             try:
-                ds.to_netcdf(tmp, engine="netcdf4")
+                with NETCDF_LOCK:
+                    ds.to_netcdf(tmp, engine="netcdf4")
             except RuntimeError as exc:  # netCDF4's HDF errors (a full disk) are not OSError
                 raise OSError(f"netCDF: {exc}") from exc
         atomic_write(self.path, write)

@@ -48,7 +48,7 @@ class Oedometer:
 
     Attributes: ``sim``; ``params`` (:class:`CaseParams`); ``cemented`` (the stiffness model
     is on: after step f); ``n_bond_f`` bonds made at f; ``a_ref`` [m^2] the mean A_b over all
-    sphere-sphere contacts at f (local model); ``phase_log`` a list of per-phase records.
+    sphere-sphere contacts at f (local model).
     """
 
     def __init__(self, sim, params: CaseParams):
@@ -56,13 +56,13 @@ class Oedometer:
         self.cemented = False
         self.n_bond_f = 0
         self.a_ref = 0.0
-        self.phase_log = []
 
     # --- servo ------------------------------------------------------------------------------
     def servo(self, wall: int, stress: float | None):
         """Drive wall ``TOP`` or ``LATERAL`` to ``stress`` [Pa]; None fixes it where it is."""
         w = self.sim.walls
         w.servo[wall] = stress is not None
+        w.place[wall] = self.params.wall_approach == "place"
         w.target[wall] = 0.0 if stress is None else float(stress)
         if stress is None:
             w.vel[wall] = 0.0
@@ -158,10 +158,11 @@ class Oedometer:
             + (f"; {fields['n_bond_intact']} of the {self.n_bond_f} bonds made at f "
                f"are intact" if self.cemented else ""), "k0_init out of reach", fields)
 
-    def equilibrate(self, phase: str, *, min_checks: int = 1, tol_unbalanced=None,
+    def equilibrate(self, phase: str, *, min_checks: int = 1, cap: int = 0, tol_unbalanced=None,
                     progress=None) -> dict:
-        """Run until the DEM steady state (at least ``min_checks`` checks); return the record
-        of the phase (steps, wall time, last unbalanced force, stresses)."""
+        """Run until the DEM steady state (at least ``min_checks`` checks), or ``cap`` checks
+        if given (the authors' script: a cap, not a test); return the record of the phase
+        (steps, wall time, last unbalanced force, stresses, whether it was balanced)."""
         p, sim = self.params, self.sim
         tol = p.tol_unbalanced if tol_unbalanced is None else tol_unbalanced
         start, t0 = sim.step, time.perf_counter()
@@ -172,7 +173,7 @@ class Oedometer:
             ok, unb = self.is_balanced(tol)
             if progress is not None:
                 progress(phase, check, unb)
-            if ok and check >= min_checks:
+            if (ok and check >= min_checks) or check == cap:
                 break
             errors.append(self.servo_error())
             if unb < tol and self.ratio_servo() and stalled(errors):
@@ -185,9 +186,8 @@ class Oedometer:
                 f"sigma_z = {sz:.4g} Pa, sigma_x = {sx:.4g} Pa; targets "
                 f"{sim.walls.target[TOP]:.4g} / {sim.walls.target[LATERAL]:.4g} Pa")
         rec = dict(phase=phase, steps=sim.step - start, wall_time=time.perf_counter() - t0,
-                   unbalanced=unb, sigma_z=sim.walls.stress(TOP),
+                   unbalanced=unb, balanced=int(ok), sigma_z=sim.walls.stress(TOP),
                    sigma_x=sim.walls.stress(LATERAL))
-        self.phase_log.append(rec)
         return rec
 
     def advance(self, nsteps: int):

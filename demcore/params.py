@@ -40,10 +40,15 @@ CEMENTATIONS = MappingProxyType({
 
 MODELS = ("global", "local", "constant")
 SHEAR_FORMS = ("incremental", "total")
+WALL_APPROACHES = ("close_in", "place")
 PRESETS = MappingProxyType({
     "paper": MappingProxyType({}),
+    # the authors' public script (MODEL.md §5, end): its tolerances and dA, the top and
+    # lateral walls placed on the packing while they feel no force, and a cap of 30 checks
+    # (not a minimum) on each equilibrium of the dissolution
     "script": MappingProxyType({"tol_unbalanced": 0.015, "tol_pressure": 0.005,
-                                "dA_late": 0.1, "dA_switch": 0.90}),
+                                "dA_late": 0.1, "dA_switch": 0.90, "wall_approach": "place",
+                                "equilibrium_cap": 30, "min_checks": 1}),
     # benchmarks/time_vs_error.py: each value alone and all together stay within the
     # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
@@ -150,7 +155,11 @@ class CaseParams:
     neighbour skin over r_mean (a speed knob: it does not change the physics).
 
     Equilibrium (§4, §6): ``tol_unbalanced`` [-]; ``tol_pressure`` [-] relative;
-    ``check_interval`` [steps]; ``min_checks`` [-] checks before equilibrium may be declared.
+    ``check_interval`` [steps]; ``min_checks`` [-] checks before equilibrium may be declared;
+    ``equilibrium_cap`` [-] checks after which a dissolution increment is taken as balanced
+    whatever the test says (0: none; the authors' script: 30).
+    Walls: ``wall_approach`` 'close_in' (MODEL.md §5: a servo wall travels from the box edge)
+    or 'place' (the authors' script: while it feels no force it is placed on the packing).
     Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt.
     Dissolution (§6): ``dA_early``, ``dA_late`` [-] dA over e^{m_log} um^2 before and after
     ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
@@ -196,6 +205,8 @@ class CaseParams:
     tol_pressure: float = _param("", _TOL, default=0.01)
     check_interval: int = _param("steps", _COUNT, int, 500)
     min_checks: int = _param("", _COUNT, int, 11, acts="dissolution")
+    equilibrium_cap: int = _param("", _Range(0, 10**6), int, 0, acts="dissolution")
+    wall_approach: str = _param("", WALL_APPROACHES, str, "close_in")
     servo_kp: float = _param("m/N", _SMALL, default=1e-9)
     vmax_top: float = _param("", _SMALL, default=5e-5)
     vmax_lateral: float = _param("", _SMALL, default=2e-5)

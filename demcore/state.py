@@ -67,7 +67,10 @@ class Walls:
     force (6, 3) [N]: contact force of the last step on each wall; young (6,) [Pa] and
     ks_ratio (6,) [-]: the walls' materials (YADE ``young``, ``poisson``); tan_phi (6,) [-]:
     wall friction (0: frictionless); servo (6,) bool: wall driven by the stress servo of
-    MODEL.md §2; target (6,) [Pa]: its target stress; vmax (6,) [m/s]: its speed limit.
+    MODEL.md §2; target (6,) [Pa]: its target stress; vmax (6,) [m/s]: its speed limit;
+    place (6,) bool: a servo wall that feels no force is placed on the packing (its outermost
+    grain's centre plus 0.99 of its radius) instead of travelling to it (the authors' script,
+    ``CaseParams.wall_approach = 'place'``).
     """
 
     coord: np.ndarray
@@ -79,14 +82,16 @@ class Walls:
     servo: np.ndarray
     target: np.ndarray
     vmax: np.ndarray
+    place: np.ndarray
 
     @classmethod
     def box(cls, lo, hi, young, ks_ratio=0.25, tan_phi=0.0):
         """Fixed frictionless walls on the faces of the box [lo, hi] (each (3,) [m])."""
         coord = np.array([lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]], dtype=np.float64)
         f6 = lambda v: np.full(N_WALLS, float(v))  # noqa: E731
+        off = lambda: np.zeros(N_WALLS, dtype=np.bool_)  # noqa: E731
         return cls(coord, f6(0), np.zeros((N_WALLS, 3)), f6(young), f6(ks_ratio), f6(tan_phi),
-                   np.zeros(N_WALLS, dtype=np.bool_), f6(0), f6(0))
+                   off(), f6(0), f6(0), off())
 
     def extent(self) -> np.ndarray:
         """Box edge lengths (3,) [m] between opposite walls."""
@@ -215,5 +220,12 @@ def to_arrays(obj, prefix: str) -> dict:
 
 
 def from_arrays(cls, arrays: dict, prefix: str):
-    """Inverse of :func:`to_arrays`."""
+    """Inverse of :func:`to_arrays`; a state written without one of the fields (by another
+    version of debond) is refused with the fields named."""
+    missing = [prefix + f.name for f in dataclasses.fields(cls) if prefix + f.name not in arrays]
+    if missing:
+        from .errors import StateError
+
+        raise StateError(f"the state lacks {missing}: it was written by another version of "
+                         "debond; prepare it again")
     return cls(**{f.name: np.array(arrays[prefix + f.name]) for f in dataclasses.fields(cls)})

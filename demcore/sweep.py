@@ -277,7 +277,7 @@ def _plan(cases, out):
 def _status_of(path):
     """The ``status`` attribute of a results file, or None where there is no readable one."""
     try:
-        with xr.open_dataset(path, decode_timedelta=False) as ds:
+        with io.NETCDF_LOCK, xr.open_dataset(path, decode_timedelta=False) as ds:
             return ds.attrs.get("status")
     except (OSError, ValueError):
         return None

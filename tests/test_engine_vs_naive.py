@@ -8,7 +8,7 @@ threshold, and on seeded random clusters.
 
 Scenes are built in the fixture format that ``naive_step`` steps (bodies 0..5 are the walls
 minX..maxZ, spheres from 6) and are loaded into the engine with
-``validation.yade_crosscheck.simulation_from_state``. Contacts that exist before the first step
+``demcore.yade.simulation_from_state``. Contacts that exist before the first step
 carry a history (stored normal, shear force, stiffness, friction, reference orientations) that
 both codes read. Bonds are made consistent between the two codes: the twin reads per-contact
 adhesions, the engine ``Bonds.area`` times ``sigma_n`` / ``sigma_s``, so a bond of surface A has
@@ -45,7 +45,7 @@ import pytest
 
 from demcore.state import BROKEN_SHEAR, BROKEN_TENSION, INTACT
 from naive import C_KEYS, N_WALLS, naive_step
-from validation.yade_crosscheck import simulation_from_state
+from demcore.yade import simulation_from_state
 
 R = 2.0**-13  # [m] ~1.2e-4, a power of two so that "exactly touching" is exact in binary
 RHO = 2650.0  # [kg/m^3]

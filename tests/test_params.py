@@ -51,7 +51,8 @@ def test_paper_defaults_are_model_md_values():
 def test_script_preset_changes_only_its_values():
     paper, script = case(), make_case("13MB", 1e6, 0.7, preset="script")
     changed = {f for f in FIELDS if getattr(paper, f) != getattr(script, f)}
-    assert changed == {"preset", "tol_unbalanced", "tol_pressure", "dA_late", "dA_switch"}
+    assert changed == {"preset", "tol_unbalanced", "tol_pressure", "dA_late", "dA_switch",
+                       "wall_approach", "equilibrium_cap", "min_checks"}
     assert (script.tol_unbalanced, script.tol_pressure) == (0.015, 0.005)
     assert (script.dA_late, script.dA_switch) == (0.1, 0.9)
     assert set(PRESETS) == {"paper", "script", "fast"}
@@ -84,7 +85,7 @@ BAD = {
     "damping": [-0.1, 1.0], "p_cementation_ratio": [0.0, 1.5], "dt_factor": [0.0, 1.2, -0.6],
     "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
-    "min_checks": [0], "servo_kp": [0.0], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
+    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "servo_kp": [0.0], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
 }
 BAD_CASES = [(name, value) for name, values in BAD.items() for value in values]

@@ -12,80 +12,13 @@ difference per quantity and step, and exits 1 when one exceeds its tolerance
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
-from demcore.engine import Material, Simulation
-from demcore.state import Bonds, Grains, Pairs, WallContacts, Walls
-
-N_WALLS = 6
-
-
-def load_fixture(path):
-    """(meta dict, {step: {key: array}}) from a YADE fixture file."""
-    data = np.load(path)
-    meta = json.loads(str(data["meta"]))
-    steps = sorted({int(k.split("_")[0][1:]) for k in data.files if k[0] == "s" and "_" in k})
-    states = {s: {k.split("_", 1)[1]: data[k] for k in data.files
-                  if k.startswith(f"s{s}_")} for s in steps}
-    for s in states.values():
-        for k in ("radius", "mass", "inertia"):
-            s[k] = data[k]
-    return meta, states
-
-
-def simulation_from_state(meta: dict, st: dict) -> Simulation:
-    """A Simulation holding exactly the recorded state (grains, walls, contacts, bonds)."""
-    g = slice(N_WALLS, None)
-    radius = st["radius"][g]
-    grains = Grains(st["pos"][g].copy(), st["vel"][g].copy(), st["angvel"][g].copy(),
-                    st["ori"][g].copy(), radius.copy(), st["mass"][g].copy(),
-                    st["inertia"][g][:, 0].copy(), st["force"][g].copy(),
-                    st["torque"][g].copy())
-    n = len(radius)
-    wpos = st["pos"][:N_WALLS]
-    lo = wpos[[0, 2, 4], [0, 1, 2]]
-    hi = wpos[[1, 3, 5], [0, 1, 2]]
-    walls = Walls.box(lo, hi, young=meta["young"], ks_ratio=meta["poisson"])
-    walls.vel[5] = meta.get("top_vel", 0.0)
-    material = Material(young=meta["young"], ks_ratio=meta["poisson"],
-                        alpha_r=meta["alpha_kr"], alpha_t=meta["alpha_ktw"],
-                        tan_phi=float(np.tan(np.radians(meta["friction_deg"]))),
-                        sigma_n=meta["sigma_n"], sigma_s=meta["sigma_s"])
-    ids = st["c_ids"]
-    wall = ids[:, 0] < N_WALLS
-    # sphere-wall contacts, dense (grain, wall)
-    wc = WallContacts.empty(n)
-    gi, wi, k = ids[wall, 1] - N_WALLS, ids[wall, 0], np.flatnonzero(wall)
-    wc.active[gi, wi] = 1
-    wc.sign[gi, wi] = np.sign(st["c_normal"][k, wi // 2]).astype(np.int8)
-    wc.un[gi, wi] = st["c_penetrationDepth"][k]
-    wc.fn[gi, wi] = np.einsum("ij,ij->i", st["c_normalForce"][k], st["c_normal"][k])
-    wc.fs[gi, wi] = st["c_shearForce"][k]
-    wc.kn[gi, wi], wc.ks[gi, wi] = st["c_kn"][k], st["c_ks"][k]
-    wc.tan_phi[gi, wi] = st["c_tangensOfFrictionAngle"][k]
-    # sphere-sphere contacts, sorted by (i, j)
-    k = np.flatnonzero(~wall)
-    k = k[np.lexsort((ids[k, 1], ids[k, 0]))]
-    p = Pairs.empty(len(k))
-    p.i[:], p.j[:] = ids[k, 0] - N_WALLS, ids[k, 1] - N_WALLS
-    p.active[:] = 1
-    p.normal[:] = st["c_normal"][k]
-    p.un[:] = st["c_penetrationDepth"][k]
-    p.fn[:] = np.einsum("ij,ij->i", st["c_normalForce"][k], st["c_normal"][k])
-    p.fs[:] = st["c_shearForce"][k]
-    for name in ("kn", "ks", "kr", "ktw"):
-        getattr(p, name)[:] = st["c_" + name][k]
-    p.tan_phi[:] = st["c_tangensOfFrictionAngle"][k]
-    p.q1_0[:], p.q2_0[:] = st["c_initialOrientation1"][k], st["c_initialOrientation2"][k]
-    p.twist[:], p.bending[:] = st["c_twist"][k], st["c_bending"][k]
-    bonded = st["c_bonded"][k]
-    bonds = Bonds.new(p.i[bonded], p.j[bonded], st["c_normalAdhesion"][k][bonded] / meta["sigma_n"])
-    p.bond[bonded] = np.arange(bonded.sum(), dtype=np.int32)
-    return Simulation(grains, walls, material, meta["dt"], gravity=meta["gravity"],
-                      damping=meta["damping"], pairs=p, wall_contacts=wc, bonds=bonds)
+from demcore.engine import Simulation
+from demcore.state import N_WALLS
+from demcore.yade import load_fixture, simulation_from_state
 
 
 def contact_record(sim: Simulation) -> dict:

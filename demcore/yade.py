@@ -1,0 +1,148 @@
+"""YADE states in debond: the fixtures' format (``validation/data/README.md``) read into a
+:class:`~demcore.engine.Simulation`, and a YADE sample after step h into an
+:class:`~demcore.oedometer.Oedometer` that the dissolution continues (``debond run
+--from-yade``).
+
+A state file holds ``meta`` (JSON: grain count, moduli, YADE's ``poisson`` = ks/kn, density,
+friction angle, alpha_kr, alpha_ktw, strengths, gravity, damping, dt, box, the walls'
+velocities) and per recorded step S the bodies (``sS_pos`` ...; bodies 0..5 are the walls
+minX, maxX, minY, maxY, minZ, maxZ) and the real interactions (``sS_c_*``). A state after h,
+as ``benchmarks/yade_driver.py`` writes it, adds to ``meta`` the case (``params``: debond's
+parameters) and what the dissolution needs: ``n_bond_f`` (bonds made at f) and ``a_ref``.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .engine import Material, Simulation
+from .errors import StateError
+from .state import N_WALLS, Bonds, Grains, Pairs, WallContacts, Walls
+from .trackers import TOP
+
+
+def wall_velocities(meta: dict) -> np.ndarray:
+    """The six walls' velocities [m/s] along their axes: ``wall_vel`` (6 values) if the
+    state gives it, else ``top_vel`` (maxZ) and ``lat_vel`` (maxX), else at rest."""
+    if "wall_vel" in meta:
+        vel = np.asarray(meta["wall_vel"], dtype=np.float64)
+        if vel.shape != (N_WALLS,):
+            raise StateError(f"meta wall_vel has {vel.size} values; a box has {N_WALLS} walls")
+        return vel
+    vel = np.zeros(N_WALLS)
+    vel[5], vel[1] = meta.get("top_vel", 0.0), meta.get("lat_vel", 0.0)
+    return vel
+
+
+def load_fixture(path):
+    """(meta dict, {step: {key: array}}) from a YADE fixture file."""
+    data = np.load(path)
+    meta = json.loads(str(data["meta"]))
+    steps = sorted({int(k.split("_")[0][1:]) for k in data.files if k[0] == "s" and "_" in k})
+    states = {s: {k.split("_", 1)[1]: data[k] for k in data.files
+                  if k.startswith(f"s{s}_")} for s in steps}
+    for s in states.values():
+        for k in ("radius", "mass", "inertia"):
+            s[k] = data[k]
+    return meta, states
+
+
+def simulation_from_state(meta: dict, st: dict) -> Simulation:
+    """A Simulation holding exactly the recorded state (grains, walls, contacts, bonds)."""
+    g = slice(N_WALLS, None)
+    radius = st["radius"][g]
+    grains = Grains(st["pos"][g].copy(), st["vel"][g].copy(), st["angvel"][g].copy(),
+                    st["ori"][g].copy(), radius.copy(), st["mass"][g].copy(),
+                    st["inertia"][g][:, 0].copy(), st["force"][g].copy(),
+                    st["torque"][g].copy())
+    n = len(radius)
+    wpos = st["pos"][:N_WALLS]
+    lo = wpos[[0, 2, 4], [0, 1, 2]]
+    hi = wpos[[1, 3, 5], [0, 1, 2]]
+    walls = Walls.box(lo, hi, young=meta.get("wall_young", meta["young"]),
+                      ks_ratio=meta["poisson"])
+    walls.vel[:] = wall_velocities(meta)
+    material = Material(young=meta["young"], ks_ratio=meta["poisson"],
+                        alpha_r=meta["alpha_kr"], alpha_t=meta["alpha_ktw"],
+                        tan_phi=float(np.tan(np.radians(meta["friction_deg"]))),
+                        sigma_n=meta["sigma_n"], sigma_s=meta["sigma_s"])
+    ids = st["c_ids"]
+    wall = ids[:, 0] < N_WALLS
+    # sphere-wall contacts, dense (grain, wall)
+    wc = WallContacts.empty(n)
+    gi, wi, k = ids[wall, 1] - N_WALLS, ids[wall, 0], np.flatnonzero(wall)
+    wc.active[gi, wi] = 1
+    wc.sign[gi, wi] = np.sign(st["c_normal"][k, wi // 2]).astype(np.int8)
+    wc.un[gi, wi] = st["c_penetrationDepth"][k]
+    wc.fn[gi, wi] = np.einsum("ij,ij->i", st["c_normalForce"][k], st["c_normal"][k])
+    wc.fs[gi, wi] = st["c_shearForce"][k]
+    wc.kn[gi, wi], wc.ks[gi, wi] = st["c_kn"][k], st["c_ks"][k]
+    wc.tan_phi[gi, wi] = st["c_tangensOfFrictionAngle"][k]
+    # sphere-sphere contacts, sorted by (i, j)
+    k = np.flatnonzero(~wall)
+    k = k[np.lexsort((ids[k, 1], ids[k, 0]))]
+    p = Pairs.empty(len(k))
+    p.i[:], p.j[:] = ids[k, 0] - N_WALLS, ids[k, 1] - N_WALLS
+    p.active[:] = 1
+    p.normal[:] = st["c_normal"][k]
+    p.un[:] = st["c_penetrationDepth"][k]
+    p.fn[:] = np.einsum("ij,ij->i", st["c_normalForce"][k], st["c_normal"][k])
+    p.fs[:] = st["c_shearForce"][k]
+    for name in ("kn", "ks", "kr", "ktw"):
+        getattr(p, name)[:] = st["c_" + name][k]
+    p.tan_phi[:] = st["c_tangensOfFrictionAngle"][k]
+    p.q1_0[:], p.q2_0[:] = st["c_initialOrientation1"][k], st["c_initialOrientation2"][k]
+    p.twist[:], p.bending[:] = st["c_twist"][k], st["c_bending"][k]
+    bonded = st["c_bonded"][k]
+    bonds = Bonds.new(p.i[bonded], p.j[bonded], st["c_normalAdhesion"][k][bonded] / meta["sigma_n"])
+    p.bond[bonded] = np.arange(bonded.sum(), dtype=np.int32)
+    return Simulation(grains, walls, material, meta["dt"], gravity=meta["gravity"],
+                      damping=meta["damping"], pairs=p, wall_contacts=wc, bonds=bonds)
+
+
+def oedometer_from_yade(path, params):
+    """(Oedometer, record) from a YADE state after step h (the last state in the file), for
+    the dissolution of the case ``params``.
+
+    The state must say which case it is (``meta['params']``, as the driver writes it) and
+    match ``params`` in every parameter acting up to h but the stiffness model
+    (:func:`demcore.experiment.check_sample`'s rule); ``n_bond_f`` and ``a_ref`` come with it.
+    Refused with a StateError naming the first difference otherwise."""
+    from .oedometer import Oedometer
+    from .params import CaseParams
+
+    try:
+        meta, states = load_fixture(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise StateError(f"cannot read YADE state '{path}': {exc}") from exc
+    if "params" not in meta or "n_bond_f" not in meta:
+        raise StateError(f"YADE state '{path}' does not say which case it is (meta lacks "
+                         "'params' and 'n_bond_f'): write it with benchmarks/yade_driver.py")
+    theirs = CaseParams.from_attrs(meta["params"]).stage_key("h")
+    for name, value in params.stage_key("h").items():
+        if name != "model" and theirs.get(name) != value:
+            raise StateError(f"YADE state '{path}' does not match the case: {name} = "
+                             f"{theirs.get(name)!r} in the state, {value!r} asked")
+    last = states[max(states)]
+    if len(last["pos"]) - N_WALLS != params.grains:
+        raise StateError(f"YADE state '{path}' holds {len(last['pos']) - N_WALLS} grains, "
+                         f"the case {params.grains}")
+    oedo = Oedometer(simulation_from_state(meta, last), params)
+    oedo.sim.step = int(meta.get("step", max(states)))
+    oedo.cemented, oedo.n_bond_f, oedo.a_ref = True, int(meta["n_bond_f"]), float(meta["a_ref"])
+    oedo.update_moduli()
+    oedo.servo(TOP, params.pressure)  # MODEL.md §6: the top servo on, the lateral wall fixed
+    record = {"source": f"YADE {meta.get('yade_version', '')}".strip(),
+              "n_bond_cementation": oedo.n_bond_f, "n_bond_after_h": oedo.sim.bonds.count(0),
+              **{k: v for k, v in meta.get("record", {}).items() if not isinstance(v, dict)}}
+    return oedo, record
+
+
+def case_json(params) -> dict:
+    """The case as ``benchmarks/yade_driver.py`` reads it: every parameter
+    (``CaseParams.to_attrs``) and the derived values the driver needs, in SI units."""
+    law = params.law
+    return {"params": params.to_attrs(), "box_edge": params.box_edge,
+            "young_cemented": params.young_cemented, "p_c": params.p_c,
+            "p_cementation": params.p_cementation, "m_log": law.m_log, "s_log": law.s_log}
