@@ -205,6 +205,10 @@ def parser():
     sweep.add_argument("--force", action="store_true",
                        help="run a study of more cases than the sweep takes by default")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    yade = sub.add_parser("import-yade", help="a run of benchmarks/yade_driver.py as a "
+                          "debond results file (netCDF)")
+    yade.add_argument("dir", help="the driver's output folder")
+    yade.add_argument("--out", default="results", help="output folder (default results/)")
     report = sub.add_parser("report", help="figures and report.html of a sweep's folder")
     report.add_argument("dir", help="the sweep's output folder")
     report.add_argument("--out", default=None, help="report folder (default DIR/report)")
@@ -224,6 +228,13 @@ def _report(args):
     from reports.report import main as report_main
 
     report_main(args)
+
+
+def _import_yade(args):
+    from .yade import import_run
+
+    path = import_run(args.dir, args.out)
+    print(f"YADE run {args.dir} written as {path}")
 
 
 def _terminated(signum, frame):
@@ -254,8 +265,8 @@ def main(argv=None):
     signal.signal(signal.SIGTERM, _terminated)
     try:
         _check_options(args)
-        {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep,
-         "report": _report}[args.command](args)
+        {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep, "report": _report,
+         "import-yade": _import_yade}[args.command](args)
     except PhysicalStop as exc:  # an outcome of the physics, not a failure of the code
         print(f"debond: stopped: {exc.reason}: {exc}", file=sys.stderr)
         return 3

@@ -139,7 +139,7 @@ class ResultWriter:
                    "box_edge": params.box_edge, "p_cementation": params.p_cementation}
         prep = {f"prep_{key}": value for key, value in (preparation or {}).items()}
         coords = {name: getattr(params, name) for name in SCALAR_COORDS}
-        return cls(path, {**params.to_attrs(), **derived, **prep}, coords)
+        return cls(path, {**params.to_attrs(), **derived, **prep, "made_by": "debond"}, coords)
 
     @classmethod
     def resume(cls, path, params):

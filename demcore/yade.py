@@ -63,6 +63,7 @@ def simulation_from_state(meta: dict, st: dict) -> Simulation:
     walls = Walls.box(lo, hi, young=meta.get("wall_young", meta["young"]),
                       ks_ratio=meta["poisson"])
     walls.vel[:] = wall_velocities(meta)
+    walls.force[:] = st["force"][:N_WALLS]  # the grains' force on each wall, last step
     material = Material(young=meta["young"], ks_ratio=meta["poisson"],
                         alpha_r=meta["alpha_kr"], alpha_t=meta["alpha_ktw"],
                         tan_phi=float(np.tan(np.radians(meta["friction_deg"]))),
@@ -128,8 +129,10 @@ def oedometer_from_yade(path, params):
     if len(last["pos"]) - N_WALLS != params.grains:
         raise StateError(f"YADE state '{path}' holds {len(last['pos']) - N_WALLS} grains, "
                          f"the case {params.grains}")
-    oedo = Oedometer(simulation_from_state(meta, last), params)
-    oedo.sim.step = int(meta.get("step", max(states)))
+    sim = simulation_from_state(meta, last)
+    sim.kp, sim.skin, sim.damping = params.servo_kp, params.skin, params.damping  # the case's
+    sim.step = int(meta.get("step", max(states)))
+    oedo = Oedometer(sim, params)
     oedo.cemented, oedo.n_bond_f, oedo.a_ref = True, int(meta["n_bond_f"]), float(meta["a_ref"])
     oedo.update_moduli()
     oedo.servo(TOP, params.pressure)  # MODEL.md §6: the top servo on, the lateral wall fixed
@@ -146,3 +149,56 @@ def case_json(params) -> dict:
     return {"params": params.to_attrs(), "box_edge": params.box_edge,
             "young_cemented": params.young_cemented, "p_c": params.p_c,
             "p_cementation": params.p_cementation, "m_log": law.m_log, "s_log": law.s_log}
+
+
+def import_run(folder, out_dir) -> "Path":
+    """A YADE run of ``benchmarks/yade_driver.py`` (its folder) as a debond results file in
+    ``out_dir``: every snapshot state measured by debond's own trackers
+    (:func:`demcore.trackers.snapshot`, the same definitions and units as a debond run), the
+    counts only YADE's loop knows (bonds dissolved, broken by loading, the dissolved surface,
+    wall time) from its ``snapshots.jsonl``. YADE does not record whether a bond broke in
+    tension or in shear: ``n_broken_tension`` and ``n_broken_shear`` are -1. The file says
+    ``made_by = YADE ...`` and ``status`` complete only if the run finished."""
+    from pathlib import Path
+
+    from . import io
+    from .experiment import case_name
+    from .params import CaseParams
+    from .prepare import flat_record
+    from .trackers import snapshot
+
+    folder = Path(folder)
+    snaps = sorted(folder.glob("snap_*.npz"))
+    rows_file = folder / "snapshots.jsonl"
+    if not snaps or not rows_file.exists():
+        raise StateError(f"'{folder}' holds no snapshots of benchmarks/yade_driver.py")
+    rows = {r["snapshot"]: r for r in map(json.loads, rows_file.read_text().splitlines())}
+    meta0, _ = load_fixture(snaps[0])
+    params = CaseParams.from_attrs(meta0["params"])
+    out = io.check_writable(out_dir)
+    path = out / f"{case_name(params)}.yade.nc"
+    record = {k: v for k, v in meta0.get("record", {}).items()}
+    writer = io.ResultWriter.for_case(path, params, flat_record(record))
+    made_by = f"YADE {meta0.get('yade_version', '')} (benchmarks/yade_driver.py)"
+    writer.attrs.update(made_by=made_by, status="running", prepared_sample="after_h.npz")
+    n_bond0 = box0 = None
+    zero = dict(n_broken_tension=0, n_broken_shear=0, n_broken_dissolution=0)
+    for file in snaps:
+        meta, states = load_fixture(file)
+        sim = simulation_from_state(meta, states[min(states)])
+        sim.step = int(meta["step"])
+        k = int(file.stem.split("_")[1])
+        if n_bond0 is None:
+            n_bond0, box0 = sim.bonds.count(0), sim.walls.extent()
+        row = rows[k]
+        snap = snapshot(sim, n_bond0=n_bond0, broken_before=zero,
+                        dissolved_surface=row["dissolved_surface"], box0=box0,
+                        wall_time=row["wall_time"])
+        snap.update(n_broken_dissolution=row["n_broken_dissolution"],
+                    n_broken_loading=row["n_broken_loading"], n_broken_tension=-1,
+                    n_broken_shear=-1)
+        writer.snapshots.append(snap)
+    if (folder / "done").exists():
+        writer.attrs["status"] = "complete"
+    writer.write()
+    return path
