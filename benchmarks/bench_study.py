@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import sys
 from collections import defaultdict
@@ -51,60 +52,48 @@ def stage_of_file(name):
 
 
 def measure(folder):
-    """Tasks of a sweep folder: [(kind, pressure, wall [s], {phase: steps}, end time [s])].
+    """Tasks of a sweep folder: [(kind, pressure [Pa], wall [s], end time [s])] and the DEM
+    steps of each phase per distinct stage ({phase: [steps, ...]}).
 
-    kind is 'e', 'g', 'h' (a stored stage) or 'dissolution'."""
+    kind is 'e', 'g', 'h' (a stored stage, named for its pressure: ``Pc`` is P_cementation =
+    p_cementation_ratio P) or 'dissolution'. A stage's phase steps come from the preparation
+    record of the cases that share it (counted once per distinct stage)."""
     folder = Path(folder)
     status = json.loads((folder / STATUS_FILE).read_text())
-    cases = status["cases"]
     records = {}
     for path in folder.glob("*.nc"):
         with xr.open_dataset(path) as ds:
-            records[path.stem] = (dict(ds.attrs), int(ds.iterations.values[-1] -
-                                                      ds.iterations.values[0]))
-    # the pressure and the phase steps of each stage, from any case that used it
-    stage_info = {}
-    for name, entry in cases.items():
-        if name not in records:
-            continue
-        attrs, steps = records[name]
-        sample = attrs.get("prepared_sample", "")
-        chain = {"h": sample}
-        for stage, file in _stage_files(folder, sample, attrs).items():
-            chain[stage] = file
-        for stage, file in chain.items():
-            phases = {ph: int(attrs.get(f"prep_phase_{ph}_steps", 0)) for ph in PHASES[:5]
-                      if STAGE_OF[ph] == stage}
-            stage_info.setdefault(file, (float(attrs["pressure"]), phases))
+            records[path.stem] = (dict(ds.attrs),
+                                  int(ds.iterations.values[-1] - ds.iterations.values[0]))
+    ratio = next((float(a["p_cementation_ratio"]) for a, _ in records.values()), 0.01)
     tasks = []
     for file, entry in status["samples"].items():
-        if entry.get("state") != "complete" or file not in stage_info:
+        if entry.get("state") != "complete" or "wall_time_s" not in entry:
             continue
-        pressure, phases = stage_info[file]
+        kind = stage_of_file(file)
+        found = re.search(r"_Pc([^_]+)_" if kind == "e" else r"_P([^_]+)_", file)
+        pressure = float(found[1]) / (ratio if kind == "e" else 1.0)
         end = (folder / file).stat().st_mtime if (folder / file).exists() else None
-        tasks.append((stage_of_file(file), pressure, float(entry["wall_time_s"]), phases, end))
-    for name, entry in cases.items():
-        if entry.get("state") == "complete" and name in records and "wall_time_s" in entry:
-            attrs, steps = records[name]
+        tasks.append((kind, pressure, float(entry["wall_time_s"]), end))
+    steps = defaultdict(dict)
+    for name, entry in status["cases"].items():
+        if name not in records:
+            continue
+        attrs, dissolution = records[name]
+        for kind, phases in (("e", "cde"), ("g", "g"), ("h", "h")):
+            key = tuple(attrs.get(f"prep_phase_{ph}_steps") for ph in phases) + (
+                attrs.get(f"prep_after_{kind}_step"),)
+            for ph in phases:
+                steps[ph][key] = int(attrs.get(f"prep_phase_{ph}_steps", 0))
+        if entry.get("state") == "complete" and "wall_time_s" in entry:
+            steps["dissolution"][name] = dissolution
             tasks.append(("dissolution", float(attrs["pressure"]), float(entry["wall_time_s"]),
-                          {"dissolution": steps}, (folder / f"{name}.nc").stat().st_mtime))
-    return tasks, status
+                          (folder / f"{name}.nc").stat().st_mtime))
+    return tasks, {ph: list(v.values()) for ph, v in steps.items()}, status
 
 
-def _stage_files(folder, sample, attrs):
-    """The e and g files of a case: the stored files whose names its parameters give."""
-    from demcore.params import CaseParams
-    from demcore.experiment import sample_file
-
-    try:
-        params = CaseParams.from_attrs(attrs)
-    except Exception:  # noqa: BLE001 - a foreign file: no chain
-        return {}
-    return {stage: sample_file(params, stage) for stage in ("e", "g")}
-
-
-def phase_table(tasks):
-    """Rows (phase, tasks, steps per task, wall per task [s], share of the total)."""
+def phase_table(tasks, steps):
+    """Rows (phase, tasks, mean DEM steps per task, wall per task [s], share of the time)."""
     total = sum(t[2] for t in tasks) or 1.0
     rows = []
     for kind in ("e", "g", "h", "dissolution"):
@@ -112,14 +101,14 @@ def phase_table(tasks):
         if not chosen:
             continue
         wall = sum(t[2] for t in chosen)
-        phases = [ph for ph in PHASES if (STAGE_OF.get(ph) == kind or ph == kind)]
+        phases = [ph for ph in PHASES if STAGE_OF.get(ph, ph) == kind]
         for ph in phases:
-            steps = [t[3].get(ph, 0) for t in chosen]
+            n = steps.get(ph, [])
             alone = len(phases) == 1
-            rows.append((ph, len(chosen), statistics.mean(steps),
+            rows.append((ph, len(n), statistics.mean(n) if n else None,
                          wall / len(chosen) if alone else None, wall / total if alone else None))
         if len(phases) > 1:
-            rows.append((f"  stage {kind} ({'+'.join(phases)})", len(chosen), None,
+            rows.append((f"stage {kind} ({', '.join(phases)})", len(chosen), None,
                          wall / len(chosen), wall / total))
     return rows
 
@@ -128,7 +117,7 @@ def extrapolate(tasks, study, workers):
     """(tasks by kind in the whole grid, predicted computing time [s], predicted wall [s])."""
     roots, children, stage_params = _plan(list(study.cases), Path("/nonexistent"))
     by = defaultdict(list)
-    for kind, pressure, wall, *_ in tasks:
+    for kind, pressure, wall, _ in tasks:
         by[kind, pressure].append(wall)
         by[kind, None].append(wall)
     need = [(stage, params.pressure) for (stage, _), params in stage_params.items()]
@@ -144,12 +133,12 @@ def extrapolate(tasks, study, workers):
 
 def measured_wall(tasks):
     """(start, end) [s since the epoch] of the folder's sweep, from its tasks' ends and walls."""
-    timed = [(t[4] - t[2], t[4]) for t in tasks if t[4] is not None]
+    timed = [(t[3] - t[2], t[3]) for t in tasks if t[3] is not None]
     return (min(s for s, _ in timed), max(e for _, e in timed)) if timed else (None, None)
 
 
 def report(args):
-    tasks, status = measure(args.dir)
+    tasks, steps, status = measure(args.dir)
     if not tasks:
         raise SystemExit(f"{args.dir}: no finished task to measure")
     lines = [f"# Cost of the study in {args.dir}", "",
@@ -158,8 +147,8 @@ def report(args):
              f"(code {status.get('code', {}).get('commit', '?')}).", "",
              "| phase | tasks | DEM steps per task | wall per task [s] | share of the time |",
              "|---|---|---|---|---|"]
-    for ph, n, steps, wall, share in phase_table(tasks):
-        lines.append(f"| {ph} | {n} | {'' if steps is None else f'{steps:,.0f}'} | "
+    for ph, n, mean, wall, share in phase_table(tasks, steps):
+        lines.append(f"| {ph} | {n} | {'' if mean is None else f'{mean:,.0f}'} | "
                      f"{'' if wall is None else f'{wall:.1f}'} | "
                      f"{'' if share is None else f'{100 * share:.0f} %'} |")
     study = load_study(args.study, parse_settings(args.set))

@@ -102,6 +102,13 @@ def _run(args, params=None):
     return path
 
 
+def _demo_picture(path):
+    from reports.plot import plot_files
+
+    picture = plot_files([path], str(path)[:-3] + ".k0.png")
+    print(f"k0(xi) drawn in {picture}")
+
+
 def summary(ds) -> str:
     """A readable summary of one result Dataset."""
     a = ds.attrs
@@ -153,7 +160,9 @@ def _demo(args):
     print(f"debond demo: {DEMO['cementation']} at {DEMO['pressure']:g} Pa, k0_init "
           f"{DEMO['k0_init']}, {DEMO['grains']} grains, {DEMO['model']} model, preset 'fast' "
           f"{dict(PRESETS['fast'])} (the paper's settings: debond run --preset paper)")
-    _run(args, params)
+    path = _run(args, params)
+    if path is not None:
+        _demo_picture(path)
 
 
 def parser():
@@ -205,6 +214,10 @@ def parser():
     sweep.add_argument("--force", action="store_true",
                        help="run a study of more cases than the sweep takes by default")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    plot = sub.add_parser("plot", help="k0(xi) of result files, with the attractor window "
+                          "and the two-phase prediction")
+    plot.add_argument("files", nargs="+", metavar="RESULT.nc")
+    plot.add_argument("-o", "--output", default="k0.png", help="image file (default k0.png)")
     yade = sub.add_parser("import-yade", help="a run of benchmarks/yade_driver.py as a "
                           "debond results file (netCDF)")
     yade.add_argument("dir", help="the driver's output folder")
@@ -228,6 +241,12 @@ def _report(args):
     from reports.report import main as report_main
 
     report_main(args)
+
+
+def _plot(args):
+    from reports.plot import main as plot_main
+
+    plot_main(args)
 
 
 def _import_yade(args):
@@ -266,7 +285,7 @@ def main(argv=None):
     try:
         _check_options(args)
         {"run": _run, "demo": _demo, "info": _info, "sweep": _sweep, "report": _report,
-         "import-yade": _import_yade}[args.command](args)
+         "import-yade": _import_yade, "plot": _plot}[args.command](args)
     except PhysicalStop as exc:  # an outcome of the physics, not a failure of the code
         print(f"debond: stopped: {exc.reason}: {exc}", file=sys.stderr)
         return 3

@@ -17,7 +17,8 @@ Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
 - ``PREP.after_e.npz``, ``PREP.after_g.npz``: the stored states after steps e and g (with the
   random generator's state), shared by every case with the same parameters up to them
   (:meth:`demcore.params.CaseParams.stage_key`): a study prepares each skeleton once;
-- ``vtk/NAME_XXXX.vtk`` every ``vtk_every`` snapshots, if asked.
+- ``vtk/NAME_XXXX.vtp`` every ``vtk_every`` snapshots, if asked, and ``vtk/NAME.pvd``, the
+  collection ParaView opens as one time series (time = xi).
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ from .oedometer import Oedometer
 from .params import PREPARED, CaseParams
 from .state import INTACT
 from .prepare import confine, flat_record, load_lateral, skeleton
-from .vtk import write_vtk
+from .vtk import write_collection, write_vtk
 from .yade import oedometer_from_yade
 
 
@@ -243,12 +244,16 @@ def _dissolve(params, out, name, from_sample, yade, vtk_every, tell, on_check):
         writer.attrs["prepared_sample"] = sample.name
         writer.attrs["status"] = "running"
         writer.append(diss.snapshot(oedo))
+    series = [(xi, f"{name}_{k:04d}.vtp") for k, xi in enumerate(
+        s["xi"] for s in writer.snapshots) if vtk_every and k and k % vtk_every == 0]
     while not diss.done(oedo):
         snap = diss.increment(oedo, progress=on_check)
         writer.append(snap)
         if vtk_every and diss.increments % vtk_every == 0:
             (out / "vtk").mkdir(exist_ok=True)
-            write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtk", oedo.sim)
+            file = write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtp", oedo.sim)
+            series.append((snap["xi"], file.name))
+            write_collection(out / "vtk" / f"{name}.pvd", series)
         save_state(ckpt, oedo, record, dissolution=diss.as_meta(),
                    n_snapshots=len(writer.snapshots))
         tell("snapshot", snapshot=snap, increments=diss.increments)

@@ -87,6 +87,8 @@ PROBES = [
     ("sweep {d}/ok.toml --workers -1", "workers = -1 must be an integer >= 0"),
     ("sweep {d}/ok.toml --threads 0", "--threads = 0 must be between 1 and"),
     ("sweep {d}/ok.toml --out {d}/swept", "is being written by process"),
+    ("plot {d}/foreign.nc", "is not a debond result"),
+    ("plot {d}/missing.nc -o {d}/k0.png", "cannot read"),
     ("report {d}/ok-results --phi 90", "--phi = 90.0 deg is outside the allowed range"),
     ("report {d}/missing-folder", "does not exist or is not a directory"),
 ]

@@ -1,0 +1,62 @@
+"""``debond plot``: k0(xi) of one or several result files, drawn as the report draws it.
+
+Each run is a line (its label: cementation, pressure, k0_init, model, seed, and the code that
+made it where it is not debond), with the elastic attractor window nu/(1 - nu), nu 0.2-0.3
+(grey band), and each global-model run's two-phase prediction (thin dotted line,
+:func:`reports.cases.theory_k0`).
+"""
+from pathlib import Path
+
+import xarray as xr
+from matplotlib.figure import Figure
+
+from demcore import io
+from demcore.errors import StateError
+from demcore.store import BASE, CASE_DIMS
+from reports.cases import Run, curve, label, shade_window, theory_k0
+
+
+def read_run(path) -> Run:
+    """A results file as a :class:`reports.cases.Run` (refused if it is not debond's)."""
+    try:
+        with io.NETCDF_LOCK:
+            data = xr.load_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise StateError(f"cannot read '{path}': {exc}") from exc
+    missing = [name for name in ("k0", "xi") if name not in data]
+    if missing or any(dim not in data.coords for dim in CASE_DIMS if dim != "variant"):
+        raise StateError(f"'{path}' is not a debond result (it lacks k0, xi or the case "
+                         "coordinates)")
+    coords = {dim: data[dim].item() if dim in data.coords else BASE for dim in CASE_DIMS}
+    return Run(coords, data)
+
+
+def plot_files(paths, out) -> Path:
+    """Draw k0(xi) of the result files ``paths`` into the image ``out`` (PNG, PDF, SVG by
+    its suffix); returns its path."""
+    runs = [read_run(p) for p in paths]
+    out = Path(out)
+    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+    ax = fig.subplots()
+    shade_window(ax)
+    for n, run in enumerate(runs):
+        made_by = str(run.data.attrs.get("made_by", "debond"))
+        text = label(run) + ("" if made_by == "debond" else f" ({made_by.split(' (')[0]})")
+        xi = run.data["xi"].values
+        curve(ax, xi, run.data["k0"], color=f"C{n % 10}", label=text)
+        line = theory_k0(run, xi) if run.model == "global" else None
+        if line is not None:
+            ax.plot(xi, line, color=f"C{n % 10}", lw=0.8, ls=(0, (1, 2)))
+    ax.plot([], [], color="k", lw=0.8, ls=(0, (1, 2)), label="two-phase theory")
+    ax.fill_between([], [], color="0.85", label="nu/(1-nu), nu 0.2-0.3")
+    ax.set(xlabel="debonding factor xi [-]", ylabel="k0 = sigma_x / sigma_z [-]", xlim=(0, 1))
+    ax.legend(fontsize="small")
+    io.check_writable(out.parent if str(out.parent) else ".")
+    fig.savefig(out, dpi=130)
+    return out
+
+
+def main(args):
+    """``debond plot`` (the CLI's parsed ``args``)."""
+    path = plot_files(args.files, args.output)
+    print(f"k0(xi) of {len(args.files)} run{'s' * (len(args.files) > 1)}: {path}")
