@@ -13,7 +13,7 @@
    many cases share it (its time is counted once: ``sweep_status.json``); the steps of c, d,
    e come from the preparation record in the results files;
 2. the extrapolation to the whole grid of ``--study`` (with ``--set``): its stage tasks and
-   cases counted as the sweep plans them (:func:`demcore.sweep._plan`), each priced at the
+   cases counted as the sweep plans them (:func:`demcore.study.sweep._plan`), each priced at the
    measured mean of its kind of task at its pressure (the pressure sets the cost of a stage
    most: the approach to P_cementation in d, the confinement in g), summed and divided by
    ``--workers``;
@@ -39,8 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from demcore.experiment import STAGE_SUFFIX  # noqa: E402
-from demcore.study import load_study, parse_settings  # noqa: E402
-from demcore.sweep import STATUS_FILE, _plan  # noqa: E402
+from demcore.study.grid import load_study, parse_settings  # noqa: E402
+from demcore.study.sweep import STATUS_FILE, _plan  # noqa: E402
 
 PHASES = ("c", "d", "e", "g", "h", "dissolution")
 STAGE_OF = {"c": "e", "d": "e", "e": "e", "g": "g", "h": "h"}
@@ -170,8 +170,8 @@ def report(args):
 
 
 def run(args):
-    from demcore.study import study_from_dict
-    from demcore.sweep import run_sweep
+    from demcore.study.grid import study_from_dict
+    from demcore.study.sweep import run_sweep
 
     paper = load_study(ROOT / "studies" / "paper.toml")
     grid = {axis: sorted({getattr(c.params, axis) for c in paper.cases if c.variant == "base"})

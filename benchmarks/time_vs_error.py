@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from demcore.experiment import case_name, run_case  # noqa: E402
-from demcore.params import PRESETS, make_case  # noqa: E402
+from demcore.protocol.params import PRESETS, make_case  # noqa: E402
 
 K0_INITS = (0.7, 0.2)
 #: each knob and the values tried, everything else at the reference (the paper's values:
@@ -51,7 +51,7 @@ KNOBS = {
 }
 #: settings slower than the reference, run last
 SLOW = {("dt_factor", 0.3), ("check_interval", 1000), ("grains", 2.0)}
-#: the fast preset (demcore.params.PRESETS): the knobs the table shows within the seed scatter
+#: the fast preset (demcore.protocol.params.PRESETS): the knobs the table shows within the seed scatter
 FAST = dict(PRESETS["fast"])
 XI = np.linspace(0.0, 1.0, 41)
 PAPER_DA = (0.02, 0.05)

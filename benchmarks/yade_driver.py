@@ -12,7 +12,7 @@ random positions in both codes; the states then differ by round-off and chaos.
 Steps a-h, then the dissolution (global, local or constant stiffness model) with debond's
 servo (v = sgn(dF) min(|kp dF|/dt, v_max)), equilibrium test (unbalanced force and servo
 error, every check_interval steps, min_checks in dissolution) and dA schedule. The switches
-of the authors' script (``demcore.params``: ``wall_approach``, ``equilibrium_cap``) are read
+of the authors' script (``demcore.protocol.params``: ``wall_approach``, ``equilibrium_cap``) are read
 from the case and act here as in debond.
 
 Writes in OUTDIR (plain files; ``debond import-yade OUTDIR`` makes the netCDF):

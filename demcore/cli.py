@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .errors import InstabilityError, OutputError, ParameterError, PhysicalStop, StateError
+from demcore.errors import InstabilityError, OutputError, ParameterError, PhysicalStop, StateError
 
 DEMO = dict(cementation="13MB", pressure=1e6, k0_init=0.7, grains=200, model="global")
 
@@ -52,8 +52,8 @@ class Progress:
 def _case_from_args(args):
     """The case of ``debond run``: its options, then ``--set NAME=VALUE`` (any parameter,
     the options' ones included: the --set value wins)."""
-    from .params import make_case
-    from .study import parse_settings
+    from demcore.protocol.params import make_case
+    from demcore.study.grid import parse_settings
 
     values = dict(cementation=args.cementation, pressure=args.pressure, k0_init=args.k0,
                   preset=args.preset, grains=args.grains, model=args.model, seed=args.seed)
@@ -80,7 +80,7 @@ def _check_options(args):
 def _run(args, params=None):
     import numba
 
-    from .experiment import case_name, run_case
+    from demcore.experiment import case_name, run_case
 
     params = params or _case_from_args(args)
     if args.threads:
@@ -141,7 +141,7 @@ def _info(args):
         ds = xr.open_dataset(args.file)
     except (OSError, ValueError) as exc:
         raise StateError(f"cannot read '{args.file}': {exc}") from exc
-    from .io import VARIABLES
+    from demcore.results.io import VARIABLES
 
     missing = sorted(set(VARIABLES) - set(ds.data_vars))
     if missing or ds.sizes.get("step", 0) == 0:
@@ -153,7 +153,7 @@ def _info(args):
 
 
 def _demo(args):
-    from .params import PRESETS, make_case
+    from demcore.protocol.params import PRESETS, make_case
 
     params = make_case(DEMO["cementation"], DEMO["pressure"], DEMO["k0_init"],
                        grains=DEMO["grains"], model=DEMO["model"], preset="fast")
@@ -232,7 +232,7 @@ def parser():
 
 
 def _sweep(args):
-    from .sweep import main as sweep_main
+    from demcore.study.sweep import main as sweep_main
 
     sweep_main(args)
 
@@ -250,7 +250,7 @@ def _plot(args):
 
 
 def _import_yade(args):
-    from .yade import import_run
+    from demcore.yade import import_run
 
     path = import_run(args.dir, args.out)
     print(f"YADE run {args.dir} written as {path}")

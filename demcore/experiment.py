@@ -16,7 +16,7 @@ Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
   with the same preparation (the stiffness model may differ);
 - ``PREP.after_e.npz``, ``PREP.after_g.npz``: the stored states after steps e and g (with the
   random generator's state), shared by every case with the same parameters up to them
-  (:meth:`demcore.params.CaseParams.stage_key`): a study prepares each skeleton once;
+  (:meth:`demcore.protocol.params.CaseParams.stage_key`): a study prepares each skeleton once;
 - ``vtk/NAME_XXXX.vtp`` every ``vtk_every`` snapshots, if asked, and ``vtk/NAME.pvd``, the
   collection ParaView opens as one time series (time = xi).
 """
@@ -30,16 +30,16 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import io
-from .dissolve import Dissolution
-from .engine import Simulation
-from .errors import StateError
-from .oedometer import Oedometer
-from .params import PREPARED, CaseParams
-from .state import INTACT
-from .prepare import confine, flat_record, load_lateral, skeleton
-from .vtk import write_collection, write_vtk
-from .yade import oedometer_from_yade
+from demcore.results import io
+from demcore.protocol.dissolve import Dissolution
+from demcore.engine.simulation import Simulation
+from demcore.errors import StateError
+from demcore.protocol.oedometer import Oedometer
+from demcore.protocol.params import PREPARED, CaseParams
+from demcore.engine.state import INTACT
+from demcore.protocol.prepare import confine, flat_record, load_lateral, skeleton
+from demcore.results.vtk import write_collection, write_vtk
+from demcore.yade import oedometer_from_yade
 
 
 def _digest(attrs: dict) -> str:
@@ -275,7 +275,7 @@ def run(cementation, pressure, k0_init, *, out_dir="results", **options) -> xr.D
     Keyword options are :class:`CaseParams` fields (``preset`` included) or the options of
     :func:`run_case`. Returns the results Dataset.
     """
-    from .params import make_case
+    from demcore.protocol.params import make_case
 
     case_opts = {k: options.pop(k) for k in list(options)
                  if k not in ("prepare_only", "from_sample", "vtk_every", "progress")}

@@ -1,6 +1,6 @@
 """YADE states in debond: the fixtures' format (``validation/data/README.md``) read into a
-:class:`~demcore.engine.Simulation`, and a YADE sample after step h into an
-:class:`~demcore.oedometer.Oedometer` that the dissolution continues (``debond run
+:class:`~demcore.engine.simulation.Simulation`, and a YADE sample after step h into an
+:class:`~demcore.protocol.oedometer.Oedometer` that the dissolution continues (``debond run
 --from-yade``).
 
 A state file holds ``meta`` (JSON: grain count, moduli, YADE's ``poisson`` = ks/kn, density,
@@ -16,10 +16,10 @@ import json
 
 import numpy as np
 
-from .engine import Material, Simulation
-from .errors import StateError
-from .state import N_WALLS, Bonds, Grains, Pairs, WallContacts, Walls
-from .trackers import TOP
+from demcore.engine.simulation import Material, Simulation
+from demcore.errors import StateError
+from demcore.engine.state import N_WALLS, Bonds, Grains, Pairs, WallContacts, Walls
+from demcore.protocol.trackers import TOP
 
 
 def wall_velocities(meta: dict) -> np.ndarray:
@@ -110,8 +110,8 @@ def oedometer_from_yade(path, params):
     match ``params`` in every parameter acting up to h but the stiffness model
     (:func:`demcore.experiment.check_sample`'s rule); ``n_bond_f`` and ``a_ref`` come with it.
     Refused with a StateError naming the first difference otherwise."""
-    from .oedometer import Oedometer
-    from .params import CaseParams
+    from demcore.protocol.oedometer import Oedometer
+    from demcore.protocol.params import CaseParams
 
     try:
         meta, states = load_fixture(path)
@@ -154,18 +154,18 @@ def case_json(params) -> dict:
 def import_run(folder, out_dir) -> "Path":
     """A YADE run of ``benchmarks/yade_driver.py`` (its folder) as a debond results file in
     ``out_dir``: every snapshot state measured by debond's own trackers
-    (:func:`demcore.trackers.snapshot`, the same definitions and units as a debond run), the
+    (:func:`demcore.protocol.trackers.snapshot`, the same definitions and units as a debond run), the
     counts only YADE's loop knows (bonds dissolved, broken by loading, the dissolved surface,
     wall time) from its ``snapshots.jsonl``. YADE does not record whether a bond broke in
     tension or in shear: ``n_broken_tension`` and ``n_broken_shear`` are -1. The file says
     ``made_by = YADE ...`` and ``status`` complete only if the run finished."""
     from pathlib import Path
 
-    from . import io
-    from .experiment import case_name
-    from .params import CaseParams
-    from .prepare import flat_record
-    from .trackers import snapshot
+    from demcore.results import io
+    from demcore.experiment import case_name
+    from demcore.protocol.params import CaseParams
+    from demcore.protocol.prepare import flat_record
+    from demcore.protocol.trackers import snapshot
 
     folder = Path(folder)
     snaps = sorted(folder.glob("snap_*.npz"))

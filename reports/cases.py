@@ -1,6 +1,6 @@
 """The cases of a study for the figures: selection, labels, styles, and the theory lines.
 
-A :class:`Run` is one case of :func:`demcore.store.open_study`, trimmed to its snapshots.
+A :class:`Run` is one case of :func:`demcore.results.store.open_study`, trimmed to its snapshots.
 Figures pick runs with :func:`select`, name them with :func:`label` and :func:`describe`,
 and draw each cementation in one colour and each initial k0 in one line style throughout.
 """
@@ -12,12 +12,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 import numpy as np
 
-from demcore.params import CEMENTATIONS
-from demcore.store import BASE, CASE_DIMS, case_data, present_cases
-from theory import bond_share, k0_attr, k0_elastic, k0_elastic_window, two_phase_k0_linear
-
-NU_WINDOW = (0.2, 0.3)
-"""Poisson-ratio window of the elastic attractor nu/(1 - nu) (MODEL.md §1) [-]."""
+from demcore.protocol.params import CEMENTATIONS
+from demcore.results.store import BASE, CASE_DIMS, case_data, present_cases
+from theory import (NU_WINDOW, bond_share, k0_attr, k0_elastic, k0_elastic_window,
+                    two_phase_k0_linear)
 
 NU_THEORY = 0.25
 """Poisson ratio of the drawn two-phase (Vaughan-Kwan) line [-], the window's middle."""
@@ -27,7 +25,7 @@ STYLES = ("-", "--", ":", "-.")
 
 
 class Run(NamedTuple):
-    """One case: ``coords`` (a value for each of demcore.store.CASE_DIMS) and ``data``
+    """One case: ``coords`` (a value for each of demcore.results.store.CASE_DIMS) and ``data``
     (xarray Dataset along ``step``, its own snapshots only)."""
 
     coords: dict

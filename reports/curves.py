@@ -5,8 +5,8 @@ Each function takes the runs of a study (:func:`reports.cases.load_runs`) and re
 """
 import numpy as np
 
-from demcore.params import MODELS
-from demcore.store import BASE
+from demcore.protocol.params import MODELS
+from demcore.results.store import BASE
 from reports.cases import (NU_WINDOW, Plot, cementation_keys, colour, curve, describe, empty,
                            grid_axes, k0_keys, keys, main_runs, mpa, pressure_colours,
                            pressure_panels, select, shade_window, style, theory_k0, values)

@@ -1,7 +1,7 @@
 """Figures of the directional force distribution (MODEL.md §7: force fabric a_ij and f0).
 
 The mean normal force in direction n is f(n) = f0 (1 + a_ij n_i n_j); in each plane (xy, xz,
-yz) it is normalised by its integral around the unit circle (demcore.fabric). Both figures
+yz) it is normalised by its integral around the unit circle (demcore.protocol.fabric). Both figures
 draw it times 2 pi, so that an isotropic distribution is 1 in every direction.
 """
 import math
@@ -9,7 +9,7 @@ import math
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from demcore.fabric import PLANES, plane_distribution
+from demcore.protocol.fabric import PLANES, plane_distribution
 from reports.cases import (Plot, cementation_keys, colour, curve, describe, empty, grid_axes,
                            k0_keys, keys, main_runs, mpa, select, style, values)
 

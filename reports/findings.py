@@ -9,8 +9,8 @@ not noise.
 
 import numpy as np
 
-from demcore.params import CEMENTATIONS
-from demcore.store import BASE
+from demcore.protocol.params import CEMENTATIONS
+from demcore.results.store import BASE
 from reports.bonds import Table
 from reports.cases import NU_WINDOW, _number, describe, label, main_runs, mpa, select, values
 from theory import k0_elastic_window
@@ -118,7 +118,7 @@ def _light(runs):
 
 def _preparation_loss(runs, stopped):
     """From the preparation record of the complete cases, or from the fields of a case
-    whose step h found k0_init out of reach (demcore.oedometer: it counts the intact bonds)."""
+    whose step h found k0_init out of reach (demcore.protocol.oedometer: it counts the intact bonds)."""
     text = "light cementations at 10 MPa and k0_init 0.2 lose their bonds during preparation"
     shares = []
     for r in select(main_runs(runs), pressure=1e7, k0_init=0.2, cementation=LIGHT):

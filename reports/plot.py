@@ -10,9 +10,9 @@ from pathlib import Path
 import xarray as xr
 from matplotlib.figure import Figure
 
-from demcore import io
+from demcore.results import io
 from demcore.errors import StateError
-from demcore.store import BASE, CASE_DIMS
+from demcore.results.store import BASE, CASE_DIMS
 from reports.cases import Run, curve, label, shade_window, theory_k0
 
 

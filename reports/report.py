@@ -3,7 +3,7 @@
     debond report results/quick            # writes results/quick/report/
 
 The figures (:data:`FIGURES`) and tables (the study's findings, preparation bonds,
-Mohr-Coulomb check, also as CSV) are drawn from :func:`demcore.store.open_study`; each has a caption that says what it
+Mohr-Coulomb check, also as CSV) are drawn from :func:`demcore.results.store.open_study`; each has a caption that says what it
 shows and which cases it draws. A figure with no case to draw is a placeholder that says so,
 so the report always has every figure. Matplotlib draws off screen (Figure objects, Agg for
 PNG); no window is opened and no pyplot state is touched.
@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from demcore import io
-from demcore.store import open_study
-from demcore.sweep import STATUS_FILE
+from demcore.results import io
+from demcore.results.store import open_study
+from demcore.study.sweep import STATUS_FILE
 from reports.bonds import preparation_table, rupture_modes
 from reports.cases import describe, label, load_runs
 from reports.curves import delta_k0, k0_models, k0_surface, k0_variants, k0_xi, micro_xi

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from demcore.state import BROKEN_SHEAR, BROKEN_TENSION, INTACT
+from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, INTACT
 from naive import C_KEYS, N_WALLS, naive_step
 from demcore.yade import simulation_from_state
 
@@ -568,9 +568,9 @@ ROOT = Path(__file__).resolve().parents[1]
 CACHE_SCRIPT = """
 import json
 import numpy as np
-from demcore.contact import sphere_sphere_forces
-from demcore.engine import Material, Simulation
-from demcore.state import Grains, Walls
+from demcore.engine.contact import sphere_sphere_forces
+from demcore.engine.simulation import Material, Simulation
+from demcore.engine.state import Grains, Walls
 R = 1e-4
 rng = np.random.default_rng(11)
 idx = np.array([(i, j, k) for i in range(2) for j in range(2) for k in range(2)], float)

@@ -1,4 +1,4 @@
-"""Tests of demcore.fabric (MODEL.md §7) against independent computations.
+"""Tests of demcore.protocol.fabric (MODEL.md §7) against independent computations.
 
 Sample-size tolerances: a component of a mean over M independent contacts has a standard error
 sd / sqrt(M); for unit normals sd(n_i n_j) <= sqrt(4/45) ~ 0.3, so |Phi - I/3| < 3/sqrt(M) is a
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from demcore.errors import ParameterError, StateError
-from demcore.fabric import (PLANES, deviator_D, directional_force, fabric_contact, fabric_force,
+from demcore.protocol.fabric import (PLANES, deviator_D, directional_force, fabric_contact, fabric_force,
                             fabric_summary, plane_distribution)
 
 M = 40000

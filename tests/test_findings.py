@@ -2,8 +2,8 @@
 import numpy as np
 import xarray as xr
 
-from demcore.params import CEMENTATIONS
-from demcore.store import BASE
+from demcore.protocol.params import CEMENTATIONS
+from demcore.results.store import BASE
 from reports.cases import Run
 from reports.findings import NOT_IN_STUDY, findings_table
 

@@ -15,8 +15,8 @@ import pytest
 
 from demcore import cli
 from demcore.experiment import case_name
-from demcore.io import save_checkpoint
-from demcore.params import make_case
+from demcore.results.io import save_checkpoint
+from demcore.protocol.params import make_case
 
 RUN = "run --cementation 13MB --pressure 1e6 --k0 0.7 --grains 60 --preset fast --quiet"
 OUT = "--out {d}/out"
@@ -165,7 +165,7 @@ def test_there_are_at_least_forty_probes():
 
 def test_a_stale_lock_is_taken_over_with_a_message(tmp_path, capsys):
     """A lock left by a process that is gone (same host) is taken over and released."""
-    from demcore.io import Lock
+    from demcore.results.io import Lock
 
     path = tmp_path / "case.lock"
     path.write_text(json.dumps({"host": socket.gethostname(), "pid": 2**22 + 12345,

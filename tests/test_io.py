@@ -1,16 +1,16 @@
-"""Tests of demcore.io: results files (round trip, atomicity, resume), checkpoints, output dirs."""
+"""Tests of demcore.results.io: results files (round trip, atomicity, resume), checkpoints, output dirs."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from demcore import io
+from demcore.results import io
 from demcore.errors import OutputError, StateError
-from demcore.fabric import fabric_summary
-from demcore.io import (LABELS, SCALAR_COORDS, VARIABLES, ResultWriter, check_writable,
+from demcore.protocol.fabric import fabric_summary
+from demcore.results.io import (LABELS, SCALAR_COORDS, VARIABLES, ResultWriter, check_writable,
                         load_checkpoint, save_checkpoint)
-from demcore.params import CaseParams, make_case
+from demcore.protocol.params import CaseParams, make_case
 
 PREPARATION = {"n_bond0": 5210, "n_broken_gh": 37, "porosity_h": 0.39}
 
@@ -254,8 +254,8 @@ def test_vtk_series_is_xml_polydata_with_a_collection(tmp_path):
     lines with their area) and a .pvd collection naming them with their time (xi)."""
     import xml.etree.ElementTree as ET
 
-    from demcore.state import Bonds, Grains
-    from demcore.vtk import write_collection, write_vtk
+    from demcore.engine.state import Bonds, Grains
+    from demcore.results.vtk import write_collection, write_vtk
 
     class Scene:  # the two tables write_vtk reads
         grains = Grains.from_positions(np.eye(3), np.full(3, 1e-4), 2650.0)

@@ -1,4 +1,4 @@
-"""Neighbour search and the Verlet-skin logic (demcore.neighbours, Simulation's rebuilds).
+"""Neighbour search and the Verlet-skin logic (demcore.engine.neighbours, Simulation's rebuilds).
 
 The engine evaluates only the pairs of its Verlet list: pairs closer than R_i + R_j + skin when
 the list was built, plus the real contacts carried over. The physics is the same as YADE's exact
@@ -16,9 +16,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from demcore.engine import Material, Simulation
-from demcore.neighbours import candidate_pairs, rebuild
-from demcore.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Pairs, Walls
+from demcore.engine.simulation import Material, Simulation
+from demcore.engine.neighbours import candidate_pairs, rebuild
+from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Pairs, Walls
 
 
 def brute_force(pos, radius, skin):

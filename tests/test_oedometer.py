@@ -1,7 +1,7 @@
-"""Tests of demcore.oedometer.stalled: when a servo target is declared out of reach."""
+"""Tests of demcore.protocol.oedometer.stalled: when a servo target is declared out of reach."""
 import numpy as np
 
-from demcore.oedometer import STALL_CHECKS, stalled
+from demcore.protocol.oedometer import STALL_CHECKS, stalled
 
 
 def test_slow_steady_approach_is_not_a_stall():
@@ -24,9 +24,9 @@ def test_slow_top_servo_in_step_d_is_not_declared_out_of_reach():
     to P_cementation = 10 kPa: the servo error gains less than 1 % per 100 checks for a while,
     which the out-of-reach test of step h took for a stall ("no closer in the last 100 checks").
     With the lateral walls fixed any vertical stress is reachable, so d must converge."""
-    from demcore.params import make_case
-    from demcore.prepare import grow, initial_sample
-    from demcore.trackers import TOP
+    from demcore.protocol.params import make_case
+    from demcore.protocol.prepare import grow, initial_sample
+    from demcore.protocol.trackers import TOP
 
     p = make_case("2T", 1e6, 0.7, grains=60, check_interval=50)
     oedo = initial_sample(p, np.random.default_rng(p.seed))

@@ -1,4 +1,4 @@
-"""Tests of demcore.params: MODEL.md §5 table, presets, validation at the door, attributes."""
+"""Tests of demcore.protocol.params: MODEL.md §5 table, presets, validation at the door, attributes."""
 import dataclasses
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 from demcore.errors import ParameterError, StateError
-from demcore.params import CEMENTATIONS, PRESETS, UM2, CaseParams, make_case
+from demcore.protocol.params import CEMENTATIONS, PRESETS, UM2, CaseParams, make_case
 
 FIELDS = [f.name for f in dataclasses.fields(CaseParams)]
 

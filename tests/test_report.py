@@ -6,7 +6,7 @@ import re
 import matplotlib.image as mpimg
 
 from demcore import cli
-from demcore.params import make_case
+from demcore.protocol.params import make_case
 from reports.report import FIGURES, build_report
 from test_store import write_case
 

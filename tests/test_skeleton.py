@@ -1,9 +1,9 @@
-"""Tests of demcore.skeleton: the Love-Weber stress and the cement's share of contact forces,
+"""Tests of demcore.protocol.skeleton: the Love-Weber stress and the cement's share of contact forces,
 against hand-computed values for single pairs."""
 import numpy as np
 import pytest
 
-from demcore.skeleton import cement_release, love_stress, oedometric_ratio
+from demcore.protocol.skeleton import cement_release, love_stress, oedometric_ratio
 from validation.test_contacts import E, R, bonded_pair, scene
 
 

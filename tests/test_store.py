@@ -1,4 +1,4 @@
-"""Tests of demcore.store: a folder of results files as one Dataset over the case dimensions.
+"""Tests of demcore.results.store: a folder of results files as one Dataset over the case dimensions.
 
 :func:`write_case` writes a synthetic results file (every variable of io.VARIABLES, a
 plausible k0(xi) path and fabric) without any DEM; the sweep and report tests use it too.
@@ -12,10 +12,10 @@ import xarray as xr
 
 from demcore.errors import ParameterError, StateError
 from demcore.experiment import case_name
-from demcore.fabric import fabric_summary
-from demcore.io import VARIABLES, ResultWriter
-from demcore.params import make_case
-from demcore.store import BASE, CASE_DIMS, case_data, open_study, present_cases, variant_labels
+from demcore.protocol.fabric import fabric_summary
+from demcore.results.io import VARIABLES, ResultWriter
+from demcore.protocol.params import make_case
+from demcore.results.store import BASE, CASE_DIMS, case_data, open_study, present_cases, variant_labels
 
 PREPARATION = {"n_bond_cementation": 400, "n_bond_after_g": 390, "n_bond_after_h": 380,
                "after_f_sigma_x": 4.0e3, "after_f_sigma_z": 1.0e4, "wall_time": 12.5}

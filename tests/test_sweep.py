@@ -1,4 +1,4 @@
-"""Tests of demcore.study and demcore.sweep with synthetic runners (no DEM is run).
+"""Tests of demcore.study.grid and demcore.study.sweep with synthetic runners (no DEM is run).
 
 The runners are module functions (worker processes import them by name). They log every call
 to ``calls.log`` in the output folder, so calls are counted across processes, and write a
@@ -11,12 +11,12 @@ from pathlib import Path
 import pytest
 
 from demcore import cli
-from demcore import sweep as sweep_module
+from demcore.study import sweep as sweep_module
 from demcore.errors import ParameterError, PhysicalStop, StateError
 from demcore.experiment import case_name, sample_file
-from demcore.params import PREPARED
-from demcore.study import BASE, load_study, parse_settings, study_from_dict
-from demcore.sweep import STATUS_FILE, run_sweep
+from demcore.protocol.params import PREPARED
+from demcore.study.grid import BASE, load_study, parse_settings, study_from_dict
+from demcore.study.sweep import STATUS_FILE, run_sweep
 from test_store import write_case
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"

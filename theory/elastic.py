@@ -43,7 +43,11 @@ def k0_elastic(nu):
     return nu / (1.0 - nu)
 
 
-def k0_elastic_window(nu_min=0.2, nu_max=0.3):
+NU_WINDOW = (0.2, 0.3)
+"""Poisson-ratio window [-] of the elastic attractor nu/(1 - nu) (MODEL.md §1)."""
+
+
+def k0_elastic_window(nu_min=NU_WINDOW[0], nu_max=NU_WINDOW[1]):
     r"""Range of :func:`k0_elastic` over a Poisson-ratio window.
 
     .. math:: \left[\frac{\nu_{min}}{1 - \nu_{min}},\ \frac{\nu_{max}}{1 - \nu_{max}}\right]

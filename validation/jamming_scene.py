@@ -15,7 +15,7 @@ Time step. T0 = sqrt(m/kn) of two mean grains' kn and one mean grain's mass. The
 pair, two 0.75 R grains (m* = 0.21 m, kn = 0.75 E R), has 2 sqrt(m*/kn) = 1.06 T0; dt = 0.3 T0
 is 0.28 of it (the engine refuses any step above the critical step of the contacts present).
 
-Servo (demcore.walls): each step a wall moves by kp (F_wall - P A). A wall that the grains did
+Servo (demcore.engine.walls): each step a wall moves by kp (F_wall - P A). A wall that the grains did
 not follow would see its force change by K dx, with K at most the sum of the normal stiffnesses
 of the grains that can touch it: at most (L/(2 R_min))^2 2/sqrt(3) grains (a hexagonal layer of
 the smallest grains on the initial face, L the initial edge), each with kn = E r <= 1.25 E R.
@@ -34,9 +34,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from demcore.engine import Material, Simulation
-from demcore.state import Grains, Walls
-from demcore.trackers import unbalanced_force
+from demcore.engine.simulation import Material, Simulation
+from demcore.engine.state import Grains, Walls
+from demcore.protocol.trackers import unbalanced_force
 from theory.jamming import stiffness_number
 
 R = 1e-3  # mean radius [m]

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from demcore.engine import Material, Simulation
+from demcore.engine.simulation import Material, Simulation
 from demcore.errors import InstabilityError
-from demcore.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Walls
+from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Walls
 from validation import tolerances as tol
 
 R = 1e-4  # [m]

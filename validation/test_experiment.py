@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from demcore.experiment import run_case, sample_name
-from demcore.params import make_case
+from demcore.protocol.params import make_case
 from theory.elastic import k0_elastic_window
 
 QUICK = dict(grains=200, preset="fast")
@@ -43,7 +43,7 @@ def test_global_model_reaches_the_attractor(runs):
     """Global softening: k0 from below (0.2) and above (0.7) the attractor ends inside
     [0.2, 0.5] (the study's window, which holds nu/(1-nu) for nu in [0.2, 0.3]), and the gap
     between the two curves at the end is under a third of the gap at the start."""
-    lo, hi = k0_elastic_window(0.2, 0.3)
+    lo, hi = k0_elastic_window()  # nu in theory.NU_WINDOW
     assert 0.2 <= lo and hi <= 0.5
     a, b = runs[0.2, "global"], runs[0.7, "global"]
     for ds in (a, b):

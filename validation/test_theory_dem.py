@@ -21,7 +21,7 @@ Two predictions of theory.superposition, both with p = P_cem/P_conf = 0.01:
    and virgin (K_t = K0,NC): the bracket must hold the DEM's final k0 for both k0_init;
 2. the two-phase end value from the DEM's stresses after loading (step h), split contact by
    contact into what the cement holds and what the skeleton keeps
-   (:func:`demcore.skeleton.cement_release`): k0_final = (sigma^u_h + K_t sigma^b_v)/P with
+   (:func:`demcore.protocol.skeleton.cement_release`): k0_final = (sigma^u_h + K_t sigma^b_v)/P with
    K_t = K0,NC. It keeps the memory of k0_init that the attractor (the limit of stiff bonds)
    drops: the skeleton's own stiffness share E_u/Em ~ 8 % holds its lateral stress of step h.
 
@@ -37,10 +37,10 @@ import numpy as np
 import pytest
 
 from demcore.experiment import case_name, load_state, run_case, sample_name
-from demcore.params import make_case
-from demcore.prepare import prepare
-from demcore.trackers import LATERAL, TOP
-from demcore import skeleton
+from demcore.protocol.params import make_case
+from demcore.protocol.prepare import prepare
+from demcore.protocol.trackers import LATERAL, TOP
+from demcore.protocol import skeleton
 from theory.superposition import k0_attr, two_phase_k0_final_from_stresses
 from validation.test_experiment import QUICK
 from validation.tolerances import K0_PREDICTION

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from demcore.dissolve import Dissolution
-from demcore.params import CaseParams
+from demcore.protocol.dissolve import Dissolution
+from demcore.protocol.params import CaseParams
 from demcore.yade import load_fixture, oedometer_from_yade
 
 DATA = Path(__file__).parent / "data"
@@ -65,7 +65,7 @@ def test_debond_from_the_yade_sample_ends_at_yades_k0(runs):
 def test_a_state_of_another_case_is_refused(tmp_path):
     """The state says which case it is: another grain count or cementation is refused."""
     from demcore.errors import StateError
-    from demcore.params import make_case
+    from demcore.protocol.params import make_case
 
     meta, _ = load_fixture(STATE)
     other = make_case("2T", 1e6, 0.7, grains=60, preset="fast", dA_early=0.3, dA_late=0.6)

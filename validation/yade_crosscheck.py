@@ -2,7 +2,7 @@
 
 A fixture (format: ``validation/data/README.md``) holds a cemented oedometric sample and its
 states after 1, 10, 100, 1000 YADE steps. We load the first state into a
-:class:`demcore.engine.Simulation`, run the same number of steps and compare grain positions,
+:class:`demcore.engine.simulation.Simulation`, run the same number of steps and compare grain positions,
 velocities, angular velocities, contact forces, moments, the contact set and the bonds.
 
 Usage: ``python -m validation.yade_crosscheck FIXTURE.npz`` prints the largest relative
@@ -16,8 +16,8 @@ import sys
 
 import numpy as np
 
-from demcore.engine import Simulation
-from demcore.state import N_WALLS
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import N_WALLS
 from demcore.yade import load_fixture, simulation_from_state
 
 

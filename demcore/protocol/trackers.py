@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import fabric
-from .state import BROKEN_CHEMICAL, BROKEN_SHEAR, BROKEN_TENSION, INTACT
+from demcore.protocol import fabric
+from demcore.engine.state import BROKEN_CHEMICAL, BROKEN_SHEAR, BROKEN_TENSION, INTACT
 
 TOP, LATERAL = 5, 1
 

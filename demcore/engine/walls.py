@@ -10,7 +10,7 @@ area (the product of the two other box extents). kp [m/N], dt [s], v_max [m/s].
 """
 import math
 
-from .jit import njit
+from demcore.engine.jit import njit
 
 
 @njit

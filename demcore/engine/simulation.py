@@ -23,15 +23,15 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from . import neighbours
-from .contact import pair_stiffness, sphere_sphere_forces, sphere_wall_forces, wall_stiffness
-from .errors import InstabilityError
-from .jit import njit
-from .motion import accumulate, critical_timestep, newton
-from .neighbours import max_displacement
-from .state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls,
+from demcore.engine import neighbours
+from demcore.engine.contact import pair_stiffness, sphere_sphere_forces, sphere_wall_forces, wall_stiffness
+from demcore.errors import InstabilityError
+from demcore.engine.jit import njit
+from demcore.engine.motion import accumulate, critical_timestep, newton
+from demcore.engine.neighbours import max_displacement
+from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls,
                     from_arrays, to_arrays)
-from .walls import servo
+from demcore.engine.walls import servo
 
 REBUILD, NONFINITE = 1, 2
 

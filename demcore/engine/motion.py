@@ -16,8 +16,8 @@ import math
 import numpy as np
 from numba import prange
 
-from .jit import njit
-from .rotations import rotate_orientation
+from demcore.engine.jit import njit
+from demcore.engine.rotations import rotate_orientation
 
 
 @njit

@@ -7,6 +7,7 @@ attribute, and the swept parameters as scalar coordinates, so that runs combine 
 with ``os.replace``: a reader sees the old file or the new one, never half of one.
 """
 import contextlib
+import dataclasses
 import datetime
 import difflib
 import importlib.metadata
@@ -25,9 +26,11 @@ from typing import NamedTuple
 import numpy as np
 import xarray as xr
 
-from .errors import OutputError, ParameterError, StateError
-from .fabric import PLANES
-from .params import CaseParams
+from demcore.errors import OutputError, ParameterError, StateError
+from demcore.protocol.fabric import PLANES
+from demcore.protocol.params import AXES, CaseParams
+
+_FIELDS = {f.name: f for f in dataclasses.fields(CaseParams)}
 
 
 NETCDF_LOCK = threading.Lock()
@@ -87,14 +90,19 @@ VARIABLES = {
 LABELS = {"i": ("x", "y", "z"), "j": ("x", "y", "z"), "plane": PLANES}
 """Coordinate labels of the small dimensions."""
 
-SCALAR_COORDS = {
-    "cementation": {"long_name": "cementation of MODEL.md section 5"},
-    "pressure": {"units": "Pa", "long_name": "confining pressure P_confinement"},
-    "k0_init": {"units": "1", "long_name": "initial lateral/vertical stress ratio"},
-    "model": {"long_name": "stiffness model during dissolution"},
-    "seed": {"units": "1", "long_name": "seed of the random generator"},
+_COORD_NAMES = {
+    "cementation": "cementation of MODEL.md section 5",
+    "pressure": "confining pressure P_confinement",
+    "k0_init": "initial lateral/vertical stress ratio",
+    "model": "stiffness model during dissolution",
+    "seed": "seed of the random generator",
 }
-"""The swept parameters, scalar coordinates of every results file: name -> attributes."""
+SCALAR_COORDS = {
+    axis: {**({"units": _FIELDS[axis].metadata["units"] or "1"}
+              if _FIELDS[axis].metadata["kind"] is not str else {}),
+           "long_name": _COORD_NAMES[axis]} for axis in AXES}
+"""The swept parameters (:data:`demcore.protocol.params.AXES`), scalar coordinates of every
+results file: name -> attributes (units from the parameter's own)."""
 
 _AUTO_ATTRS = ("title", "Conventions", "source", "references", "debond_version", "date_created")
 _REFERENCES = ("Sac-Morane, Rattez & Veveakis, Stress state evolution of a cemented granular "
@@ -284,7 +292,7 @@ def debond_version():
     try:
         return importlib.metadata.version("debond")
     except importlib.metadata.PackageNotFoundError:
-        pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+        pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
         with contextlib.suppress(OSError, tomllib.TOMLDecodeError, KeyError):
             return tomllib.loads(pyproject.read_text())["project"]["version"] + "+source"
         return "unknown"

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import ParameterError, StateError
+from demcore.errors import ParameterError, StateError
 
 UM2 = 1e-12  # [m^2/um^2]: the bond-area law of MODEL.md §5 is written for A in um^2
 
@@ -60,6 +60,10 @@ STEPS = ("a", "f", "g", "h", "dissolution", "label")
 """When a parameter first acts: in the preparation (MODEL.md §5: from step a, at the
 cementation f, the confinement g, the lateral loading h), in the dissolution (§6), or never
 (``preset`` only labels where the values came from)."""
+
+AXES = ("cementation", "pressure", "k0_init", "model", "seed")
+"""The swept parameters: the axes of a study's grid and the scalar coordinates of every
+results file (``demcore.results.io.SCALAR_COORDS`` gives their units and names)."""
 
 PREPARED = ("e", "g", "h")
 """The preparation stages whose end state is stored and shared by every case with the same

@@ -7,7 +7,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .state import INTACT
+from demcore.engine.state import INTACT
 
 
 def _array(name, values, components=1):

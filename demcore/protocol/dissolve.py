@@ -18,9 +18,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .oedometer import Oedometer
-from .state import BROKEN_CHEMICAL, INTACT
-from .trackers import bond_counts, snapshot
+from demcore.protocol.oedometer import Oedometer
+from demcore.engine.state import BROKEN_CHEMICAL, INTACT
+from demcore.protocol.trackers import bond_counts, snapshot
 
 
 @dataclass

@@ -224,7 +224,7 @@ def from_arrays(cls, arrays: dict, prefix: str):
     version of debond) is refused with the fields named."""
     missing = [prefix + f.name for f in dataclasses.fields(cls) if prefix + f.name not in arrays]
     if missing:
-        from .errors import StateError
+        from demcore.errors import StateError
 
         raise StateError(f"the state lacks {missing}: it was written by another version of "
                          "debond; prepare it again")

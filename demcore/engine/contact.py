@@ -30,9 +30,9 @@ import math
 import numpy as np
 from numba import prange
 
-from .jit import njit
-from .rotations import cross, relative_rotation
-from .state import BROKEN_SHEAR, BROKEN_TENSION
+from demcore.engine.jit import njit
+from demcore.engine.rotations import cross, relative_rotation
+from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION
 
 
 @njit(inline="always")

@@ -1,9 +1,9 @@
-"""Sweeps: every case of a :class:`demcore.study.Study` on local processes or a Dask cluster.
+"""Sweeps: every case of a :class:`demcore.study.grid.Study` on local processes or a Dask cluster.
 
 :func:`run_sweep` runs the cases as a tree of tasks: each distinct skeleton (steps a-e), then
 each distinct confined sample (f-g) on it, each prepared sample (h) on that, then the
 dissolution of each case as soon as its sample exists (:func:`_plan`; the stored stages are
-:data:`demcore.params.PREPARED`, keyed by :meth:`~demcore.params.CaseParams.stage_key`, so the
+:data:`demcore.protocol.params.PREPARED`, keyed by :meth:`~demcore.protocol.params.CaseParams.stage_key`, so the
 three k0_init of a cementation and pressure share a-g, and every cementation with the same
 E_cem and pressure shares a-e). A case whose results
 file says ``status = complete`` is skipped; a failed task is retried once, then recorded with
@@ -27,12 +27,13 @@ from typing import NamedTuple
 import xarray as xr
 from tqdm import tqdm
 
-from . import io
-from .errors import ParameterError, PhysicalStop, StateError
-from .experiment import finished, run_case, sample_file
-from .jit import source_digest
-from .params import PREPARED
-from .study import AXES, JOBQUEUE, MAX_CASES, count, load_study, parse_settings
+from demcore.results import io
+from demcore.errors import ParameterError, PhysicalStop, StateError
+from demcore.experiment import finished, run_case, sample_file
+from demcore.engine.jit import PACKAGE, source_digest
+from demcore.protocol.params import PREPARED
+from demcore.protocol.params import AXES
+from demcore.study.grid import JOBQUEUE, MAX_CASES, count, load_study, parse_settings
 
 STATUS_FILE = "sweep_status.json"
 LOCK_FILE = "sweep.lock"  # one sweep at a time writes a folder
@@ -295,13 +296,13 @@ def _stop_record(message, reason, fields=None):
 
 class _Status:
     """The state of every case and sample of a sweep, in ``sweep_status.json``, with the
-    code that made them (:func:`demcore.jit.source_digest`, and the git commit where known):
+    code that made them (:func:`demcore.engine.jit.source_digest`, and the git commit where known):
     a folder begun by other code is refused, so one study never mixes two versions."""
 
     def __init__(self, path, study):
         self.path, self.study = path, study.name
         self.cases, self.samples = {}, {}
-        self.code = dict(source=source_digest(), commit=_git_commit())
+        self.code = dict(source=source_digest(PACKAGE), commit=_git_commit())
         try:  # a previous run's records are kept (other variants' too) and updated
             old = json.loads(path.read_text())
             self.previous, self.previous_samples = old.get("cases", {}), old.get("samples", {})

@@ -10,8 +10,8 @@ import dataclasses
 
 import numpy as np
 
-from .jit import njit
-from .state import Pairs
+from demcore.engine.jit import njit
+from demcore.engine.state import Pairs
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""The results of a sweep as one xarray Dataset (a folder of ``*.nc`` files of :mod:`demcore.io`).
+"""The results of a sweep as one xarray Dataset (a folder of ``*.nc`` files of :mod:`demcore.results.io`).
 
 :func:`open_study` stacks the cases along the swept parameters (``cementation``, ``pressure``,
 ``k0_init``, ``model``, ``seed``) and ``variant``, the parameters other than these that set the
@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .errors import ParameterError, StateError
-from .io import SCALAR_COORDS, VARIABLES
-from .params import CEMENTATIONS, MODELS, PRESETS, CaseParams
+from demcore.errors import ParameterError, StateError
+from demcore.results.io import SCALAR_COORDS, VARIABLES
+from demcore.protocol.params import AXES, CEMENTATIONS, MODELS, PRESETS, CaseParams
 
-CASE_DIMS = ("cementation", "pressure", "k0_init", "model", "seed", "variant")
-"""Dimensions that tell the cases apart, in this order."""
+CASE_DIMS = AXES + ("variant",)
+"""Dimensions that tell the cases apart, in this order: the swept parameters, the variant."""
 
 BASE = "base"
 """Variant label of the cases that no other parameter sets apart."""
@@ -52,7 +52,7 @@ def open_study(directory, *, lazy=None):
     -------
     xarray.Dataset
         Dimensions :data:`CASE_DIMS`, ``step`` and the small ``i``, ``j``, ``plane``; the
-        variables of :data:`demcore.io.VARIABLES` with their units, and the per-case variables
+        variables of :data:`demcore.results.io.VARIABLES` with their units, and the per-case variables
         of the module docstring.
 
     Raises

@@ -15,20 +15,26 @@ import numba
 numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 
-def source_digest() -> str:
-    """A digest (12 hex digits) of every demcore source file: the code that makes a result."""
+def source_digest(folder=Path(__file__).parent) -> str:
+    """A digest (12 hex digits) of every Python source under ``folder`` (default: the
+    engine's; :data:`PACKAGE` for all of demcore, the code that makes a result)."""
     digest = hashlib.sha1()
-    for src in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(src.read_bytes())
+    for src in sorted(Path(folder).rglob("*.py")):
+        digest.update(str(src.relative_to(folder)).encode() + src.read_bytes())
     return digest.hexdigest()[:12]
 
 
+PACKAGE = Path(__file__).parents[1]
+"""The demcore folder."""
+
+
 def _cache_dir() -> str:
-    """Numba's cache folder, keyed by :func:`source_digest`.
+    """Numba's cache folder, keyed by :func:`source_digest` of the engine's sources.
 
     Numba invalidates a cached kernel only when its own file changes, not when a kernel it
     calls does (an edited contact law would run stale inside the cached step loop). Keying
-    the folder on all sources makes any edit start a fresh cache. NUMBA_CACHE_DIR wins.
+    the folder on the engine's sources makes any edit of a kernel start a fresh cache, and an
+    edit outside the engine (the CLI, a sweep) keep it. NUMBA_CACHE_DIR wins.
     """
     base = os.environ.get("XDG_CACHE_HOME", os.path.join(os.path.expanduser("~"), ".cache"))
     return os.path.join(base, "debond", "numba", source_digest())

@@ -1,6 +1,6 @@
 """The oedometer, MODEL.md §2, §4, §6: servo walls, the time step, contact moduli, equilibrium.
 
-:class:`Oedometer` wraps a :class:`~demcore.engine.Simulation` with the case parameters and
+:class:`Oedometer` wraps a :class:`~demcore.engine.simulation.Simulation` with the case parameters and
 owns what the preparation (steps a-h) and the dissolution loop share:
 
 - the stress servo of the top wall (``maxZ``) and the lateral wall (``maxX``), MODEL.md §2;
@@ -18,11 +18,11 @@ import time
 
 import numpy as np
 
-from .errors import PhysicalStop, StateError
-from .motion import pwave_timestep
-from .params import CaseParams
-from .state import INTACT
-from .trackers import LATERAL, TOP, unbalanced_force
+from demcore.errors import PhysicalStop, StateError
+from demcore.engine.motion import pwave_timestep
+from demcore.protocol.params import CaseParams
+from demcore.engine.state import INTACT
+from demcore.protocol.trackers import LATERAL, TOP, unbalanced_force
 
 #: DEM steps after which a phase that has not converged is stopped with a diagnosis (5000
 #: checks at the paper's interval of 500 steps; a cap in steps, so a shorter check interval

@@ -5,7 +5,7 @@ A study file::
     [study]                 # all optional
     name = "paper"          # default: the file's stem; the default output folder results/NAME
     description = "..."
-    preset = "paper"        # preset of every case (demcore.params.PRESETS)
+    preset = "paper"        # preset of every case (demcore.protocol.params.PRESETS)
     threads = 1             # numba threads per worker
     [grid]                  # the product of these axes; model and seed default to global, 0
     cementation = ["2T", "13MB"]
@@ -25,7 +25,7 @@ A study file::
     options = {cores = 1, processes = 1, memory = "4GiB", walltime = "24:00:00"}
 
 The main grid's cases are the variant ``'base'``. Every value is checked by
-:func:`demcore.params.make_case` before any computation; a bad one is refused with a
+:func:`demcore.protocol.params.make_case` before any computation; a bad one is refused with a
 ParameterError naming the table, the key and the allowed range.
 """
 import dataclasses
@@ -34,15 +34,10 @@ import re
 import tomllib
 from pathlib import Path
 
-from .errors import ParameterError
-from .experiment import case_name, sample_name
-from .params import CaseParams, make_case
-
-AXES = ("cementation", "pressure", "k0_init", "model", "seed")
-"""Axes of a study's grid, the scalar coordinates of every results file."""
-
-BASE = "base"
-"""Variant name of the cases of the main grid."""
+from demcore.errors import ParameterError
+from demcore.experiment import case_name, sample_name
+from demcore.protocol.params import AXES, CaseParams, make_case
+from demcore.results.store import BASE
 
 JOBQUEUE = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
             "lsf": "LSFCluster", "htcondor": "HTCondorCluster", "oar": "OARCluster",

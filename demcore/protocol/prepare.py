@@ -1,4 +1,4 @@
-"""Sample preparation, MODEL.md §5 steps a-h, on the oedometer of :mod:`demcore.oedometer`.
+"""Sample preparation, MODEL.md §5 steps a-h, on the oedometer of :mod:`demcore.protocol.oedometer`.
 
 a. box of edge ``box_edge`` with six frictionless walls;
 b. grains at random positions with radii R/n_ic, friction mu_ic, no moments, damping
@@ -16,7 +16,7 @@ g. top servo to P_confinement, equilibrium (bonds may break);
 h. lateral servo to k0_init P_confinement with the top servo on; at equilibrium the lateral
    wall is fixed.
 
-:func:`prepare` returns the :class:`~demcore.oedometer.Oedometer` after h and the preparation
+:func:`prepare` returns the :class:`~demcore.protocol.oedometer.Oedometer` after h and the preparation
 record (bond counts after f, g, h; A_ref; porosity, coordination, steps and wall time of each
 phase).
 """
@@ -26,12 +26,12 @@ import time
 
 import numpy as np
 
-from .engine import Material, Simulation
-from .errors import ParameterError
-from .oedometer import Oedometer
-from .params import CaseParams
-from .state import INTACT, Grains, Walls
-from .trackers import LATERAL, TOP, coordination, porosity, unbalanced_force
+from demcore.engine.simulation import Material, Simulation
+from demcore.errors import ParameterError
+from demcore.protocol.oedometer import Oedometer
+from demcore.protocol.params import CaseParams
+from demcore.engine.state import INTACT, Grains, Walls
+from demcore.protocol.trackers import LATERAL, TOP, coordination, porosity, unbalanced_force
 
 
 def initial_sample(params: CaseParams, rng) -> Oedometer:

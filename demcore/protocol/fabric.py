@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import ParameterError, StateError
+from demcore.errors import ParameterError, StateError
 
 PLANES = ("xy", "xz", "yz")
 """Planes of the polar force distributions, in the order of the ``plane`` dimension."""
@@ -153,7 +153,7 @@ def plane_distribution(a, f0, plane, n_theta=360):
 
 
 def fabric_summary(n, fn):
-    """The fabric trackers of one snapshot, keyed as the variables of :mod:`demcore.io`.
+    """The fabric trackers of one snapshot, keyed as the variables of :mod:`demcore.results.io`.
 
     Parameters
     ----------

@@ -5,7 +5,7 @@ Used by the moment law (relative rotation of two grains, YADE_SPEC §1.5) and th
 """
 import math
 
-from .jit import njit
+from demcore.engine.jit import njit
 
 
 @njit(inline="always")
