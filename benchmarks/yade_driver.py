@@ -158,7 +158,8 @@ class Driver:
             if (ok and checks >= min_checks) or (cap and checks >= cap):
                 break
             if O.iter - start > 2_500_000:
-                raise RuntimeError("phase %s found no equilibrium in %d steps" % (phase, O.iter - start))
+                raise RuntimeError("phase %s found no equilibrium in %d steps"
+                                   % (phase, O.iter - start))
         rec = dict(phase=phase, steps=O.iter - start, wall_time=time.perf_counter() - t0,
                    unbalanced=unb, sigma_z=self.stress(TOP)[0], sigma_x=self.stress(LATERAL)[0])
         return rec

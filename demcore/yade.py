@@ -13,13 +13,13 @@ parameters) and what the dissolution needs: ``n_bond_f`` (bonds made at f) and `
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
 from demcore.engine.simulation import Material, Simulation
 from demcore.errors import StateError
-from demcore.engine.state import N_WALLS, Bonds, Grains, Pairs, WallContacts, Walls
-from demcore.protocol.trackers import TOP
+from demcore.engine.state import N_WALLS, TOP, Bonds, Grains, Pairs, WallContacts, Walls
 
 
 def wall_velocities(meta: dict) -> np.ndarray:
@@ -151,15 +151,15 @@ def case_json(params) -> dict:
             "p_cementation": params.p_cementation, "m_log": law.m_log, "s_log": law.s_log}
 
 
-def import_run(folder, out_dir) -> "Path":
+def import_run(folder, out_dir) -> Path:
     """A YADE run of ``benchmarks/yade_driver.py`` (its folder) as a debond results file in
     ``out_dir``: every snapshot state measured by debond's own trackers
-    (:func:`demcore.protocol.trackers.snapshot`, the same definitions and units as a debond run), the
+    (:func:`demcore.protocol.trackers.snapshot`, the same definitions and units as a debond
+    run), the
     counts only YADE's loop knows (bonds dissolved, broken by loading, the dissolved surface,
     wall time) from its ``snapshots.jsonl``. YADE does not record whether a bond broke in
     tension or in shear: ``n_broken_tension`` and ``n_broken_shear`` are -1. The file says
     ``made_by = YADE ...`` and ``status`` complete only if the run finished."""
-    from pathlib import Path
 
     from demcore.results import io
     from demcore.experiment import case_name

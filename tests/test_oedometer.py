@@ -26,7 +26,7 @@ def test_slow_top_servo_in_step_d_is_not_declared_out_of_reach():
     With the lateral walls fixed any vertical stress is reachable, so d must converge."""
     from demcore.protocol.params import make_case
     from demcore.protocol.prepare import grow, initial_sample
-    from demcore.protocol.trackers import TOP
+    from demcore.engine.state import TOP
 
     p = make_case("2T", 1e6, 0.7, grains=60, check_interval=50)
     oedo = initial_sample(p, np.random.default_rng(p.seed))

@@ -15,7 +15,8 @@ from demcore.experiment import case_name
 from demcore.protocol.fabric import fabric_summary
 from demcore.results.io import VARIABLES, ResultWriter
 from demcore.protocol.params import make_case
-from demcore.results.store import BASE, CASE_DIMS, case_data, open_study, present_cases, variant_labels
+from demcore.results.store import (BASE, CASE_DIMS, case_data, open_study, present_cases,
+                                   variant_labels)
 
 PREPARATION = {"n_bond_cementation": 400, "n_bond_after_g": 390, "n_bond_after_h": 380,
                "after_f_sigma_x": 4.0e3, "after_f_sigma_z": 1.0e4, "wall_time": 12.5}

@@ -10,8 +10,7 @@ from demcore.errors import InstabilityError, StateError
 from demcore.experiment import load_state, run_case, sample_name
 from demcore.protocol.oedometer import MAX_STEPS
 from demcore.protocol.params import make_case
-from demcore.engine.state import BROKEN_CHEMICAL, BROKEN_TENSION, INTACT
-from demcore.protocol.trackers import LATERAL
+from demcore.engine.state import BROKEN_CHEMICAL, BROKEN_TENSION, INTACT, LATERAL
 from validation.test_contacts import E, R, bonded_pair, scene
 from validation.test_experiment import QUICK
 

@@ -39,7 +39,7 @@ import pytest
 from demcore.experiment import case_name, load_state, run_case, sample_name
 from demcore.protocol.params import make_case
 from demcore.protocol.prepare import prepare
-from demcore.protocol.trackers import LATERAL, TOP
+from demcore.engine.state import LATERAL, TOP
 from demcore.protocol import skeleton
 from theory.superposition import k0_attr, two_phase_k0_final_from_stresses
 from validation.test_experiment import QUICK

@@ -24,7 +24,8 @@ import numba
 import numpy as np
 
 from demcore.engine import neighbours
-from demcore.engine.contact import pair_stiffness, sphere_sphere_forces, sphere_wall_forces, wall_stiffness
+from demcore.engine.contact import (pair_stiffness, sphere_sphere_forces, sphere_wall_forces,
+                                    wall_stiffness)
 from demcore.errors import InstabilityError
 from demcore.engine.jit import njit
 from demcore.engine.motion import accumulate, critical_timestep, newton

@@ -17,6 +17,8 @@ import numpy as np
 
 WALL_NAMES = ("minX", "maxX", "minY", "maxY", "minZ", "maxZ")
 N_WALLS = 6
+TOP, LATERAL = WALL_NAMES.index("maxZ"), WALL_NAMES.index("maxX")
+"""The oedometer's moving walls: the top wall (servo to P) and the lateral wall (step h)."""
 
 # bond break modes, MODEL.md §3 (recorded per bond with the step)
 INTACT, BROKEN_TENSION, BROKEN_SHEAR, BROKEN_CHEMICAL = 0, 1, 2, 3

@@ -21,8 +21,8 @@ import numpy as np
 from demcore.errors import PhysicalStop, StateError
 from demcore.engine.motion import pwave_timestep
 from demcore.protocol.params import CaseParams
-from demcore.engine.state import INTACT
-from demcore.protocol.trackers import LATERAL, TOP, unbalanced_force
+from demcore.engine.state import INTACT, LATERAL, TOP
+from demcore.protocol.trackers import unbalanced_force
 
 #: DEM steps after which a phase that has not converged is stopped with a diagnosis (5000
 #: checks at the paper's interval of 500 steps; a cap in steps, so a shorter check interval

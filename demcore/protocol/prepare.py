@@ -30,8 +30,8 @@ from demcore.engine.simulation import Material, Simulation
 from demcore.errors import ParameterError
 from demcore.protocol.oedometer import Oedometer
 from demcore.protocol.params import CaseParams
-from demcore.engine.state import INTACT, Grains, Walls
-from demcore.protocol.trackers import LATERAL, TOP, coordination, porosity, unbalanced_force
+from demcore.engine.state import INTACT, LATERAL, TOP, Grains, Walls
+from demcore.protocol.trackers import coordination, porosity, unbalanced_force
 
 
 def initial_sample(params: CaseParams, rng) -> Oedometer:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from demcore.protocol.trackers import LATERAL, TOP
+from demcore.engine.state import LATERAL, TOP
 
 
 def oedometric_ratio(oedo, factor: float, *, min_checks: int = 2, tol_unbalanced=None):

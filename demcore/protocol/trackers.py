@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from demcore.protocol import fabric
-from demcore.engine.state import BROKEN_CHEMICAL, BROKEN_SHEAR, BROKEN_TENSION, INTACT
+from demcore.engine.state import (BROKEN_CHEMICAL, BROKEN_SHEAR, BROKEN_TENSION, INTACT, LATERAL,
+                                  TOP)
 
-TOP, LATERAL = 5, 1
 
 
 def unbalanced_force(sim) -> float:

@@ -3,7 +3,8 @@
 :func:`run_sweep` runs the cases as a tree of tasks: each distinct skeleton (steps a-e), then
 each distinct confined sample (f-g) on it, each prepared sample (h) on that, then the
 dissolution of each case as soon as its sample exists (:func:`_plan`; the stored stages are
-:data:`demcore.protocol.params.PREPARED`, keyed by :meth:`~demcore.protocol.params.CaseParams.stage_key`, so the
+:data:`demcore.protocol.params.PREPARED`, keyed by
+:meth:`~demcore.protocol.params.CaseParams.stage_key`, so the
 three k0_init of a cementation and pressure share a-g, and every cementation with the same
 E_cem and pressure shares a-e). A case whose results
 file says ``status = complete`` is skipped; a failed task is retried once, then recorded with
