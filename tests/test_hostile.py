@@ -174,3 +174,24 @@ def test_a_stale_lock_is_taken_over_with_a_message(tmp_path, capsys):
         assert json.loads(path.read_text())["pid"] == os.getpid()
     assert "taking over the lock" in capsys.readouterr().err
     assert not path.exists()
+
+
+def test_a_zombie_owner_does_not_hold_a_lock(tmp_path, capsys):
+    """A killed process that nobody reaped (a zombie, as a killed dask worker's is in a
+    container) holds no lock: the lock is taken over."""
+    import subprocess
+    import time
+
+    from demcore.results.io import Lock
+
+    child = subprocess.Popen(["sleep", "60"])
+    child.kill()
+    time.sleep(0.2)  # dead, not reaped: a zombie until wait()
+    path = tmp_path / "stage.lock"
+    path.write_text(json.dumps({"host": socket.gethostname(), "pid": child.pid, "since": "now"}))
+    try:
+        with Lock(path, "stage 'x'"):
+            assert json.loads(path.read_text())["pid"] == os.getpid()
+    finally:
+        child.wait()
+    assert "taking over the lock" in capsys.readouterr().err

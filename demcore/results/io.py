@@ -353,15 +353,27 @@ class Lock:
             return None if age > 10 else {"pid": "?", "host": "?", "since": "just now"}
         if host != self.owner["host"]:
             return held
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            print(f"debond: taking over the lock '{self.path}' of process {pid}, which is "
-                  "gone", file=sys.stderr)
-            return None
-        except PermissionError:
+        if _running(pid):
             return held
-        return held
+        print(f"debond: taking over the lock '{self.path}' of process {pid}, which is gone",
+              file=sys.stderr)
+        return None
+
+
+def _running(pid) -> bool:
+    """Whether process ``pid`` of this host runs: it exists and is not a zombie (a killed
+    process nobody has reaped yet, as a killed dask worker's is in a container)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return True
 
 
 def atomic_write(path, write):
