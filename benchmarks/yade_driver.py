@@ -35,6 +35,7 @@ import numpy as np
 
 from yade import *  # noqa: F401,F403  (O, utils and the engines; harmless when imported)
 from yade.config import version
+from yade.minieigenHP import Vector3  # the script's globals have it, an importer's not
 
 TOP, LATERAL = 5, 1     # maxZ, maxX in aabbWalls order
 U = 1e-12               # m^2 per um^2
@@ -355,7 +356,8 @@ def save_state(path, meta):
     np.savez(path, **out)
 
 
-if __name__ == "__main__" or True:  # yade -x runs the script as __main__ or as a module
+def main():
+    global driver  # the PyRunners call driver.servo() and driver.update_moduli()
     case_file, out_dir = sys.argv[1], sys.argv[2]
     os.makedirs(out_dir, exist_ok=True)
     driver = Driver(load_case(case_file), out_dir)
@@ -364,3 +366,7 @@ if __name__ == "__main__" or True:  # yade -x runs the script as __main__ or as 
     driver.dissolve()
     open(os.path.join(out_dir, "done"), "w").write("complete\n")
     print("yade_driver: done %s" % out_dir)
+
+
+if __name__ == "__main__":
+    main()

@@ -82,6 +82,9 @@ def test_study_files_parse():
     assert {p.pressure for p in variants["local"]} == {1e5}
     assert {p.young_override for p in variants["E1000"]} == {1e9}
     assert {p.k0_init for p in variants["fabric"]} == {0.4}
+    size = load_study(STUDIES / "size.toml")
+    assert len(size.cases) == 100 and {c.params.grains for c in size.cases} == {
+        200, 500, 1000, 2000, 3000}
     smaller = load_study(STUDIES / "paper.toml", parse_settings(["grains=300"]))
     assert {c.params.grains for c in smaller.cases} == {300}
     part = paper.only(["p_c", BASE])

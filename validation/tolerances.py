@@ -1,29 +1,32 @@
 """Tolerances of the validation suite, each with its reason (STYLE §5.13)."""
 
+#: the shadow run's kick [-] (of one grain's radius) that measures a scene's chaos: 1e-15 is
+#: lost in the rounding of a 3000-grain box's coordinates (no chaos at all by step 10); 1e-13
+#: moves the grain by 1e-17 m, and its effect grows like the two codes' difference does
+#: (measured on cemented_500, cemented_3000 and moving_lateral_500: within 0.03-3 x of it at
+#: steps 10 to 1000).
+KICK = 1e-13
+#: relative difference two codes summing the same forces in another order reach in the first
+#: steps, before chaos dominates: measured 2e-14 at step 1 and 3e-13 at step 10 on all three
+#: fixtures (a one-grain kick cannot stand for a difference spread over every contact there);
+#: 1e-12 is three times the largest.
+ROUNDOFF = 1e-12
+#: how far above the chaos floor an agreement may lie: the code difference is at most 3x the
+#: kicked run's difference in the fixtures (above); 10x leaves room for a scene that amplifies
+#: differently, and a wrong law term shows at 1e-6 or more from the first step (ks 1 % off:
+#: 1e-2 in the shear forces).
+CHAOS_FACTOR = 10.0
+#: counts (contacts made or lost, bonds broken) must match exactly
+EXACT = ("contacts_missing", "contacts_extra", "bond_mismatch")
 
-def _chaotic(step: int) -> float:
-    """Relative tolerance after `step` steps from the same YADE state.
 
-    Both codes evaluate the same formulas in double precision but sum contact forces in a
-    different order, so they start 1e-16 apart; a dense packing amplifies such differences
-    (measured on cemented_500: 1e-15 at step 1, 5e-14 at 100, 2e-7 at 1000 for velocities).
-    The bound grows tenfold every 250 steps from 1e-9: 30-50x above what was measured, and
-    orders of magnitude below what any modelling error gives (a wrong term shows at step 1
-    at 1e-6 or more).
-    """
-    return 1e-9 * 10.0 ** (step / 250.0)
+def yade(quantity: str, chaos: float) -> float:
+    """Tolerance of one cross-check quantity given the scene's chaos floor at that step: 0
+    for counts, else max(ROUNDOFF, CHAOS_FACTOR x chaos)."""
+    if quantity in EXACT:
+        return 0.0
+    return max(ROUNDOFF, CHAOS_FACTOR * chaos)
 
-
-def _exact(step: int) -> float:
-    """Counts (contacts created/erased, bonds broken) must match exactly."""
-    return 0.0
-
-
-YADE = {
-    "pos": _chaotic, "vel": _chaotic, "angvel": _chaotic,
-    "normal_force": _chaotic, "shear_force": _chaotic, "moment": _chaotic,
-    "contacts_missing": _exact, "contacts_extra": _exact, "bond_mismatch": _exact,
-}
 
 #: contact duration of a linear-spring impact: the brief's 1 %; with dt = t_c/400 the
 #: discrete detection and release cost at most 2 dt = 0.5 %.

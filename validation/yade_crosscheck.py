@@ -6,8 +6,9 @@ states after 1, 10, 100, 1000 YADE steps. We load the first state into a
 velocities, angular velocities, contact forces, moments, the contact set and the bonds.
 
 Usage: ``python -m validation.yade_crosscheck FIXTURE.npz`` prints the largest relative
-difference per quantity and step, and exits 1 when one exceeds its tolerance
-(:data:`validation.tolerances.YADE`).
+difference per quantity and step beside the scene's own chaos floor (a shadow run with one
+grain moved by 1e-13 of its radius), and exits 1 when one exceeds its tolerance
+(:func:`validation.tolerances.yade`). Every wall velocity the fixture's meta gives is applied.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import numpy as np
 from demcore.engine.simulation import Simulation
 from demcore.engine.state import N_WALLS
 from demcore.yade import load_fixture, simulation_from_state
+from validation import tolerances
 
 
 def contact_record(sim: Simulation) -> dict:
@@ -72,36 +74,64 @@ def compare(sim: Simulation, rec: dict) -> dict:
     return res
 
 
-def crosscheck(path, steps=None):
-    """{step: differences} after running the engine from the first recorded state."""
+def record_of(sim: Simulation, radius) -> dict:
+    """The engine's state in the record's terms (what :func:`compare` reads), so a second
+    run of the engine can stand where YADE's record stands."""
+    g = sim.grains
+    walls = np.zeros((N_WALLS, 3))
+    contacts = contact_record(sim)
+    ids = sorted(contacts)
+    rows = lambda key: np.array([contacts[k][key] for k in ids]).reshape(-1, 3)  # noqa: E731
+    return {"pos": np.vstack([walls, g.pos]), "vel": np.vstack([walls, g.vel]),
+            "angvel": np.vstack([walls, g.angvel]), "radius": radius,
+            "c_ids": np.array(ids, dtype=int).reshape(-1, 2),
+            "c_normalForce": rows("normalForce"), "c_shearForce": rows("shearForce"),
+            "c_moment_twist": rows("moment"), "c_moment_bending": np.zeros((len(ids), 3)),
+            "c_bonded": np.array([contacts[k]["bonded"] for k in ids], dtype=bool)}
+
+
+def crosscheck(path, steps=None, kick=tolerances.KICK, plant=None):
+    """{step: (differences from YADE, the chaos floor)} after running the engine from the
+    first recorded state. The floor is a shadow run from the same state with one grain moved
+    by ``kick`` of its radius, compared with the engine's run: what the packing makes of a
+    difference that small by that step. ``plant(sim)`` edits the main run (a planted law
+    change, to show the check catches one)."""
     meta, states = load_fixture(path)
     first = min(states)
-    sim = simulation_from_state(meta, states[first])
+    sim, shadow = (simulation_from_state(meta, states[first]) for _ in range(2))
+    shadow.grains.pos[0, 0] += kick * shadow.grains.radius[0]
+    # the floor is the unedited engine's: with a plant, a third run keeps it
+    base = sim if plant is None else simulation_from_state(meta, states[first])
+    if plant is not None:
+        plant(sim)
     out = {}
     for s in sorted(states):
         if s == first or (steps is not None and s not in steps):
             continue
-        sim.run(s - sim.step)
-        out[s] = compare(sim, states[s])
+        for run in {id(r): r for r in (sim, shadow, base)}.values():
+            run.run(s - run.step)
+        out[s] = (compare(sim, states[s]),
+                  compare(base, record_of(shadow, states[s]["radius"])))
     return out
 
 
-def main(argv=None):
-    from validation.tolerances import YADE
+def beyond(result):
+    """[(step, quantity, difference, tolerance)] of the differences beyond tolerance."""
+    return [(s, q, v, tol) for s, (diffs, chaos) in result.items() for q, v in diffs.items()
+            for tol in [tolerances.yade(q, chaos[q])] if v > tol]
 
+
+def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("fixture")
     args = ap.parse_args(argv)
     res = crosscheck(args.fixture)
-    bad = []
-    for s, diffs in res.items():
+    for s, (diffs, chaos) in res.items():
         for q, v in diffs.items():
-            tol = YADE[q](s)
+            tol = tolerances.yade(q, chaos[q])
             flag = "" if v <= tol else "  <-- beyond tolerance"
-            print(f"step {s:5d}  {q:17s} {v:10.3e}  (tol {tol:.1e}){flag}")
-            if v > tol:
-                bad.append((s, q))
-    return 1 if bad else 0
+            print(f"step {s:5d}  {q:17s} {v:10.3e}  (chaos {chaos[q]:.1e}, tol {tol:.1e}){flag}")
+    return 1 if beyond(res) else 0
 
 
 if __name__ == "__main__":
