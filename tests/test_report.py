@@ -8,7 +8,7 @@ import matplotlib.image as mpimg
 from demcore import cli
 from demcore.protocol.params import make_case
 from reports.report import FIGURES, build_report
-from test_store import write_case
+from synthetic import write_case
 
 
 def small_sweep(directory):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from demcore.protocol.skeleton import cement_release, love_stress, oedometric_ratio
-from validation.test_contacts import E, R, bonded_pair, scene
+from validation.scenes import E, R, bonded_pair, scene
 
 
 def pair(overlap, shear=0.0):

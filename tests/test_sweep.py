@@ -17,7 +17,7 @@ from demcore.experiment import case_name, sample_file
 from demcore.protocol.params import PREPARED
 from demcore.study.grid import BASE, load_study, parse_settings, study_from_dict
 from demcore.study.sweep import STATUS_FILE, run_sweep
-from test_store import write_case
+from synthetic import write_case
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 GRID = {"cementation": ["2T", "13MB"], "pressure": [1e6], "k0_init": [0.2, 0.7]}

@@ -6,29 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from demcore.engine.simulation import Material, Simulation
 from demcore.errors import InstabilityError
+from demcore.engine.simulation import Material, Simulation
 from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Walls
 from validation import tolerances as tol
-
-R = 1e-4  # [m]
-RHO = 2650.0  # [kg/m^3]
-E = 1e9  # [Pa]
-HEAVY = 1e12  # mass factor that makes a grain kinematic (its velocity is imposed)
-
-
-def scene(pos, radius, *, box=1.0, young=E, mu=0.364, alpha=0.5, dt=None, heavy=()):
-    """Grains in a large box (walls far away unless `box` is small)."""
-    g = Grains.from_positions(np.array(pos, float), np.array(radius, float), RHO)
-    for k in heavy:
-        g.mass[k] *= HEAVY
-        g.inertia[k] *= HEAVY
-    w = Walls.box(np.full(3, -box), np.full(3, box), young=young)
-    mat = Material(young=young, tan_phi=mu, alpha_r=alpha, alpha_t=alpha)
-    if dt is None:
-        dt = 0.6 * R / math.sqrt(young / RHO)
-    return Simulation(g, w, mat, dt, skin=0.5 * R)
-
+from validation.scenes import E, R, RHO, bonded_pair, scene
 
 def impact(sim, v0, steps):
     """Run until the grains separate; returns (contact steps, velocities before, after)."""
@@ -68,14 +50,6 @@ def test_normal_impact_grain_on_wall():
     n, before, after = impact(sim, 0.05, 2000)
     assert abs(n * sim.dt - t_c) / t_c < tol.CONTACT_DURATION
     assert abs(-after[0, 2] / before[0, 2] - 1.0) < tol.RESTITUTION
-
-
-def bonded_pair(overlap, area, **kw):
-    """Two kinematic grains overlapping by `overlap` [m], bonded with surface `area` [m^2]."""
-    sim = scene([[0, 0, 0], [2 * R - overlap, 0, 0]], [R, R], heavy=(0, 1), **kw)
-    sim.run(1)
-    sim.make_bonds(np.flatnonzero(sim.pairs.active), [area])
-    return sim
 
 
 def test_bond_breaks_in_tension_at_its_strength():

@@ -16,8 +16,8 @@ import pytest
 from demcore.experiment import run_case, sample_name
 from demcore.protocol.params import make_case
 from theory.elastic import k0_elastic_window
+from validation.scenes import QUICK
 
-QUICK = dict(grains=200, preset="fast")
 
 
 def case(k0, model, **extra):

@@ -11,8 +11,7 @@ from demcore.experiment import load_state, run_case, sample_name
 from demcore.protocol.oedometer import MAX_STEPS
 from demcore.protocol.params import make_case
 from demcore.engine.state import BROKEN_CHEMICAL, BROKEN_TENSION, INTACT, LATERAL
-from validation.test_contacts import E, R, bonded_pair, scene
-from validation.test_experiment import QUICK
+from validation.scenes import QUICK, E, R, bonded_pair, scene
 
 
 def test_untreated_at_10_MPa_large_overlaps(tmp_path):

@@ -42,7 +42,7 @@ from demcore.protocol.prepare import prepare
 from demcore.engine.state import LATERAL, TOP
 from demcore.protocol import skeleton
 from theory.superposition import k0_attr, two_phase_k0_final_from_stresses
-from validation.test_experiment import QUICK
+from validation.scenes import QUICK
 from validation.tolerances import K0_PREDICTION
 
 K0_INITS = (0.2, 0.7)
