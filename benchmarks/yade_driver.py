@@ -198,10 +198,11 @@ class Driver:
             kn = 2 * e * r1 * r2 / (r1 + r2)
             i.phys.kn, i.phys.ks = kn, nu * kn
             i.phys.kr, i.phys.ktw = ab * nu * kn * r1 * r2, at * nu * kn * r1 * r2
-        for i in O.interactions:
+        for i in O.interactions:  # a wall contact as a new one would be: grain side e_new
             if i.isReal and not isinstance(O.bodies[i.id1].shape, Sphere):
-                r = O.bodies[i.id2].shape.radius  # wall and grain of modulus e_wall
-                i.phys.kn, i.phys.ks = e_wall * r, nu * e_wall * r
+                r = O.bodies[i.id2].shape.radius
+                kn = 2 * e_wall * e_new * r / (e_wall + e_new)
+                i.phys.kn, i.phys.ks = kn, nu * kn
         for m in O.materials:
             m.young = e_new if m.label == "grains" else e_wall
         self.set_dt()

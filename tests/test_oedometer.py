@@ -1,5 +1,6 @@
 """Tests of demcore.protocol.oedometer.stalled: when a servo target is declared out of reach."""
 import numpy as np
+import pytest
 
 from demcore.protocol.oedometer import STALL_CHECKS, stalled
 
@@ -37,3 +38,35 @@ def test_slow_top_servo_in_step_d_is_not_declared_out_of_reach():
     record = oedo.equilibrate("d")
     assert start > 100 * p.p_cementation  # the slow approach the old test stopped
     assert abs(record["sigma_z"] / p.p_cementation - 1.0) < p.tol_pressure
+
+
+def test_a_wall_contact_keeps_the_modulus_it_was_made_with():
+    """The stiffness update gives a wall contact the kn a new contact gets at that moment
+    (grain side: the modulus of new contacts; wall side: the walls'). In the local model the
+    two differed (E_u when made, the mean contact modulus at the next update), and every
+    raise of kn under compression did work on the grain: 2T at 0.1 MPa (200 grains) kept a
+    rattler bouncing in a corner at 0.36 m/s and never reached equilibrium in step g; with
+    the fix it does in 32 000 steps."""
+    from demcore.engine.contact import wall_stiffness
+    from demcore.protocol.oedometer import Oedometer
+    from demcore.protocol.params import make_case
+    from validation.scenes import R, scene
+
+    for model in ("local", "global", "constant"):
+        sim = scene([[0.0, 0.0, -1.0 + 0.999 * R], [0.5, 0.0, 0.0], [0.5 + 1.9 * R, 0.0, 0.0]],
+                    [R, R, R])
+        oedo = Oedometer(sim, make_case("2T", 1e5, 0.2, grains=60, model=model))
+        sim.run(1)
+        sim.make_bonds(np.flatnonzero(sim.pairs.active), [1e-9])
+        oedo.cemented, oedo.n_bond_f, oedo.a_ref = True, 1, 1e-9 / 2
+        oedo.update_moduli()
+        sim.wall_contacts.active[:] = 0
+        sim.run(1)  # the wall contact is made anew, with the moduli now in force
+        made = sim.wall_contacts.kn[0, 4]
+        oedo.update_moduli()
+        kept = sim.wall_contacts.kn[0, 4]
+        w = sim.walls
+        expected = wall_stiffness(R, sim.material.young, sim.material.ks_ratio, w.young[4],
+                                  w.ks_ratio[4])[0]
+        assert made > 0 and kept == pytest.approx(made, rel=1e-12), model
+        assert kept == pytest.approx(expected, rel=1e-12), model

@@ -103,7 +103,11 @@ class Oedometer:
         pairs_e, new_e, wall_e = self.moduli()
         sim.material.young = new_e
         sim.walls.young[:] = p.wall_young if p.wall_young is not None else wall_e
-        sim.set_moduli(pairs_e, young_walls=wall_e, shear_form=p.shear_form)
+        # a wall contact is never bonded: its grain side has the modulus of a new contact, the
+        # one it was made with. (Set to the walls' modulus instead, the local model raised it
+        # from E_u to the mean every 100 steps while compressed: each raise did work on a
+        # grain bouncing at a wall, and 2T's step g never reached equilibrium, issue 11.)
+        sim.set_moduli(pairs_e, young_walls=new_e, shear_form=p.shear_form)
         on = sim.pairs.active != 0
         e_max = max(new_e, wall_e, float(pairs_e[on].max()) if on.any() else 0.0)
         self.set_timestep(e_max)
