@@ -39,7 +39,7 @@ from demcore.protocol.params import PREPARED, CaseParams
 from demcore.engine.state import INTACT
 from demcore.protocol.prepare import confine, flat_record, load_lateral, skeleton
 from demcore.results.vtk import write_collection, write_vtk
-from demcore.yade import oedometer_from_yade
+from demcore.yade import check_yade_state, oedometer_from_yade
 
 
 def _digest(attrs: dict) -> str:
@@ -100,7 +100,8 @@ def prepared(params: CaseParams, out: Path, *, until: str = "h", progress=None, 
             t0 = time.perf_counter()
             oedo, rng, record = skeleton(params, progress)
             record["wall_time"] = time.perf_counter() - t0
-            done = _store(out, "e", oedo, rng, record, tell)
+            _store(out, "e", oedo, rng, record, tell)
+        done = "e"
     oedo, rng, record = _load_stage(out / sample_file(params, done), params, done)
     for stage in stages[stages.index(done) + 1:]:
         with _stage_lock(out, params, stage):
@@ -131,7 +132,6 @@ def _store(out, stage, oedo, rng, record, tell):
     save_state(path, oedo, record, stage=stage, stage_key=oedo.params.stage_key(stage),
                rng=rng.bit_generator.state)
     tell("prepared", stage=stage, path=str(path))
-    return stage
 
 
 def _load_stage(path, params, stage):
@@ -152,13 +152,13 @@ def check_sample(path, meta, params: CaseParams):
     if theirs is None:
         raise StateError(f"'{path}' holds no case parameters: it is not a prepared sample "
                          "of debond")
-    ours = params.stage_key("h")
-    for name, value in ours.items():
-        if name != "model" and theirs.get(name) != value:
-            raise StateError(
-                f"prepared sample '{path}' does not match the case: {name} = "
-                f"{theirs.get(name)!r} in the sample, {value!r} asked; run the case without "
-                "--from-sample, or ask for the sample's values")
+    differs = params.first_difference(theirs)
+    if differs:
+        name, stored, asked = differs
+        raise StateError(
+            f"prepared sample '{path}' does not match the case: {name} = {stored!r} in the "
+            f"sample, {asked!r} asked; run the case without --from-sample, or ask for the "
+            "sample's values")
 
 
 def load_state(path, params: CaseParams):
@@ -186,7 +186,7 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
             raise StateError(f"prepared sample '{sample}' does not exist")
         check_sample(sample, io.load_checkpoint(sample)[1], params)
     if from_yade:
-        oedometer_from_yade(from_yade, params)  # refused before anything is written
+        check_yade_state(from_yade, params)  # refused before anything is written
     out = io.check_writable(out_dir)
     name = case_name(params)
     until = "h" if prepare_only is True else prepare_only
@@ -202,11 +202,10 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         prepared(params, out, until=until, progress=on_check, tell=tell)
         return None
     with io.Lock(out / f"{name}.lock", f"case '{name}'"):
-        return _dissolve(params, out, name, from_sample or from_yade, bool(from_yade), vtk_every,
-                         tell, on_check)
+        return _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check)
 
 
-def _dissolve(params, out, name, from_sample, yade, vtk_every, tell, on_check):
+def _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check):
     """run_case from the prepared sample (or the checkpoint) to the last bond."""
     nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
     if nc.exists() and not ckpt.exists():
@@ -228,8 +227,8 @@ def _dissolve(params, out, name, from_sample, yade, vtk_every, tell, on_check):
         record = meta["record"]
         tell("resume", snapshots=len(writer.snapshots))
     else:
-        if yade:
-            sample = Path(from_sample)
+        if from_yade:
+            sample = Path(from_yade)
             oedo, record = oedometer_from_yade(sample, params)
             tell("sample", path=str(sample))
         elif from_sample:

@@ -102,35 +102,44 @@ def simulation_from_state(meta: dict, st: dict) -> Simulation:
                       damping=meta["damping"], pairs=p, wall_contacts=wc, bonds=bonds)
 
 
-def oedometer_from_yade(path, params):
-    """(Oedometer, record) from a YADE state after step h (the last state in the file), for
-    the dissolution of the case ``params``.
-
-    The state must say which case it is (``meta['params']``, as the driver writes it) and
-    match ``params`` in every parameter acting up to h but the stiffness model
-    (:func:`demcore.experiment.check_sample`'s rule); ``n_bond_f`` and ``a_ref`` come with it.
-    Refused with a StateError naming the first difference otherwise."""
-    from demcore.protocol.oedometer import Oedometer
+def check_yade_state(path, params):
+    """The meta of a YADE state after step h, refused (StateError naming the first
+    difference) unless it says which case it is (``meta['params']``, as the driver writes it)
+    and matches ``params`` in every parameter acting up to h but the stiffness model
+    (:meth:`~demcore.protocol.params.CaseParams.first_difference`) and in its grain count.
+    Reads the meta and the radii only."""
     from demcore.protocol.params import CaseParams
 
     try:
-        meta, states = load_fixture(path)
+        with np.load(path) as data:
+            meta, bodies = json.loads(str(data["meta"])), len(data["radius"])
     except (OSError, ValueError, KeyError) as exc:
         raise StateError(f"cannot read YADE state '{path}': {exc}") from exc
     if "params" not in meta or "n_bond_f" not in meta:
         raise StateError(f"YADE state '{path}' does not say which case it is (meta lacks "
                          "'params' and 'n_bond_f'): write it with benchmarks/yade_driver.py")
-    theirs = CaseParams.from_attrs(meta["params"]).stage_key("h")
-    for name, value in params.stage_key("h").items():
-        if name != "model" and theirs.get(name) != value:
-            raise StateError(f"YADE state '{path}' does not match the case: {name} = "
-                             f"{theirs.get(name)!r} in the state, {value!r} asked")
+    differs = params.first_difference(CaseParams.from_attrs(meta["params"]).to_attrs())
+    if differs:
+        name, stored, asked = differs
+        raise StateError(f"YADE state '{path}' does not match the case: {name} = {stored!r} "
+                         f"in the state, {asked!r} asked")
+    if bodies - N_WALLS != params.grains:
+        raise StateError(f"YADE state '{path}' holds {bodies - N_WALLS} grains, the case "
+                         f"{params.grains}")
+    return meta
+
+
+def oedometer_from_yade(path, params):
+    """(Oedometer, record) from a YADE state after step h (the last state in the file), for
+    the dissolution of the case ``params`` (refused as :func:`check_yade_state` says);
+    ``n_bond_f`` and ``a_ref`` come with it, the servo gain, skin and damping are the case's."""
+    from demcore.protocol.oedometer import Oedometer
+
+    check_yade_state(path, params)
+    meta, states = load_fixture(path)
     last = states[max(states)]
-    if len(last["pos"]) - N_WALLS != params.grains:
-        raise StateError(f"YADE state '{path}' holds {len(last['pos']) - N_WALLS} grains, "
-                         f"the case {params.grains}")
     sim = simulation_from_state(meta, last)
-    sim.kp, sim.skin, sim.damping = params.servo_kp, params.skin, params.damping  # the case's
+    sim.kp, sim.skin, sim.damping = params.servo_kp, params.skin, params.damping
     sim.step = int(meta.get("step", max(states)))
     oedo = Oedometer(sim, params)
     oedo.cemented, oedo.n_bond_f, oedo.a_ref = True, int(meta["n_bond_f"]), float(meta["a_ref"])

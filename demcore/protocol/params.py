@@ -319,6 +319,16 @@ class CaseParams:
             key.update(young_cemented=self.young_cemented, p_cementation=self.p_cementation)
         return key
 
+    def first_difference(self, attrs, stage="h", allowed=("model",)):
+        """The first parameter acting up to ``stage`` in which the stored parameters ``attrs``
+        (``to_attrs`` of the case a state was made for) differ from this case, as
+        ``(name, theirs, ours)``; None if they agree. ``allowed`` may differ: a prepared
+        sample may be dissolved under another stiffness model (MODEL.md §6)."""
+        for name, value in self.stage_key(stage).items():
+            if name not in allowed and attrs.get(name) != value:
+                return name, attrs.get(name), value
+        return None
+
     @classmethod
     def from_attrs(cls, attrs):
         """Inverse of :meth:`to_attrs`; keys that are not parameters are ignored."""

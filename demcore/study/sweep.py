@@ -98,7 +98,7 @@ def _run_sweep(study, out, workers, scheduler, threads, runner, progress):
     for case in study.cases:
         ended = _status_of(out / f"{case.name}.nc")
         if finished(ended) and ended != "complete":
-            stopped_before[case.name] = _stop_record(ended, ended.split(":")[1].split()[0])
+            stopped_before[case.name] = _stopped_file(ended)
     todo = [case for case in study.cases
             if case.name not in skipped and case.name not in stopped_before]
     for case in study.cases:
@@ -244,7 +244,7 @@ def _failure(future, task, out):
     elif exc is None and not isinstance(task, tuple):
         status = _status_of(out / f"{task.name}.nc")
         if finished(status) and status != "complete":
-            return _stop_record(status, status.split(":")[1].split()[0])
+            return _stopped_file(status)
         if status != "complete":
             exc = StateError(f"the runner returned but '{task.name}.nc' does not say "
                              "status = complete")
@@ -288,6 +288,11 @@ def _status_of(path):
 def _complete(path):
     """Whether a results file exists and says ``status = complete``."""
     return _status_of(path) == "complete"
+
+
+def _stopped_file(status):
+    """The stop record of a results file whose status is ``stopped: REASON (...)``."""
+    return _stop_record(status, status.split(":", 1)[1].split()[0])
 
 
 def _stop_record(message, reason, fields=None):
