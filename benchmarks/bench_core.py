@@ -1,17 +1,29 @@
 """Steps per second of the DEM core on a recorded YADE state, on one thread and on all.
 
     python benchmarks/bench_core.py [--fixture PATH] [--threads N] [--steps S]
+    python benchmarks/bench_core.py --against REF [--rounds R]   # same-run A/B
+
 
 Runs the engine on the fixture's first state (after a warm-up that compiles the kernels),
 on one thread and on N threads (default: all cores), and checks that both give the same
 answer (bitwise: the pair forces are summed in a fixed order). Where YADE is installed it
 runs YADE on the same scene (``NAME.yade.gz`` beside the fixture, or in ../shared/fixtures)
 with one thread and prints the ratio. The last line reads ``steps/s: N`` (one thread).
+
+``--against REF`` is the A/B a change must pass to be kept: the commit REF is checked out in
+a temporary git worktree, and this tree and REF's run the same fixture on one thread in
+alternating rounds (each its own process, kernels warmed up first), so both see the same
+machine load. It prints each round's rates, the median ratio this/REF and the largest
+position difference between the two after the same steps (in grain radii: round-off only
+where a change keeps the physics). The last line reads ``ratio: X``.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import tempfile
 import sys
 import time
 from pathlib import Path
@@ -36,6 +48,41 @@ def engine_rate(path, threads, steps):
     return steps / dt, sim.grains.pos.copy(), sim
 
 
+def _rate_in(tree: Path, fixture: str, steps: int, out: Path) -> float:
+    """Steps/s on one thread of the engine of ``tree`` (a subprocess), positions saved to out."""
+    code = ("import sys, numpy as np; sys.path.insert(0, sys.argv[1]); "
+            "sys.path.insert(0, sys.argv[1] + '/benchmarks'); import bench_core as b; "
+            "r, pos, _ = b.engine_rate(sys.argv[2], 1, int(sys.argv[3])); "
+            "np.save(sys.argv[4], pos); print(r)")
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    res = subprocess.run([sys.executable, "-c", code, str(tree), fixture, str(steps), str(out)],
+                         env=env, capture_output=True, text=True, check=True)
+    return float(res.stdout.split()[-1])
+
+
+def against(ref: str, fixture: str, steps: int, rounds: int):
+    """Same-run A/B of this tree against commit ``ref`` (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "ref"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), ref],
+                       check=True, capture_output=True)
+        try:
+            radius = np.load(fixture)["radius"].mean()
+            ratios = []
+            for r in range(rounds):
+                a = _rate_in(ROOT, fixture, steps, Path(tmp) / "a.npy")
+                b = _rate_in(base, fixture, steps, Path(tmp) / "b.npy")
+                diff = np.max(np.abs(np.load(Path(tmp) / "a.npy") - np.load(Path(tmp) / "b.npy")))
+                ratios.append(a / b)
+                print(f"round {r + 1}: this {a:8.1f} steps/s, {ref} {b:8.1f} steps/s, "
+                      f"ratio {a / b:.3f}, max |dx| {diff / radius:.2e} R")
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
+                           capture_output=True)
+    print(json.dumps(dict(ref=ref, steps=steps, rounds=rounds, ratios=ratios)))
+    print(f"ratio: {float(np.median(ratios)):.3f}")
+
+
 def yade_scene(path: Path):
     name = path.name.replace(".npz", ".yade.gz")
     for cand in (path.with_name(name), ROOT.parent / "shared" / "fixtures" / name):
@@ -49,8 +96,12 @@ def main(argv=None):
     ap.add_argument("--fixture", default=str(ROOT / "validation/data/cemented_3000.npz"))
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--against", metavar="REF", help="A/B against this git commit")
+    ap.add_argument("--rounds", type=int, default=5, help="A/B rounds (with --against)")
     args = ap.parse_args(argv)
     path = Path(args.fixture)
+    if args.against:
+        return against(args.against, str(path.resolve()), args.steps, args.rounds)
 
     one, pos1, sim = engine_rate(path, 1, args.steps)
     print(f"fixture {path.name}: {sim.grains.n} grains, {int(sim.pairs.active.sum())} "

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.errors import StateError
 from demcore.engine.state import N_WALLS, TOP, Bonds, Grains, Pairs, WallContacts, Walls
 
@@ -65,8 +66,8 @@ def simulation_from_state(meta: dict, st: dict) -> Simulation:
     walls.vel[:] = wall_velocities(meta)
     walls.force[:] = st["force"][:N_WALLS]  # the grains' force on each wall, last step
     material = Material(young=meta["young"], ks_ratio=meta["poisson"],
-                        alpha_r=meta["alpha_kr"], alpha_t=meta["alpha_ktw"],
-                        tan_phi=float(np.tan(np.radians(meta["friction_deg"]))),
+                        alpha_b=meta["alpha_kr"], alpha_t=meta["alpha_ktw"],
+                        mu=float(np.tan(np.radians(meta["friction_deg"]))),
                         sigma_n=meta["sigma_n"], sigma_s=meta["sigma_s"])
     ids = st["c_ids"]
     wall = ids[:, 0] < N_WALLS

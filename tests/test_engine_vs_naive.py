@@ -569,7 +569,8 @@ CACHE_SCRIPT = """
 import json
 import numpy as np
 from demcore.engine.contact import sphere_sphere_forces
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.engine.state import Grains, Walls
 R = 1e-4
 rng = np.random.default_rng(11)

@@ -45,6 +45,7 @@ def test_no_module_imports_a_room_above_its_own(path):
 
 def test_the_engine_imports_only_numpy_numba_and_errors():
     allowed = {"numpy", "numba", "math", "dataclasses", "functools", "typing", "hashlib", "os",
+               "enum", "collections",
                "pathlib", "__future__"}
     for path in (DEMCORE / "engine").glob("*.py"):
         for module, _ in imports(path):

@@ -16,7 +16,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.engine.neighbours import candidate_pairs, rebuild
 from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Pairs, Walls
 

@@ -3,7 +3,7 @@
 Scene. Grains of radii uniform in [0.75, 1.25] R are placed by random sequential addition in a
 cube at packing fraction 0.30, at rest, inside six walls that are frictionless
 (``Walls.tan_phi`` = 0, so every wall contact is frictionless whatever the grains' friction).
-There is no gravity and there are no contact moments (alpha_r = alpha_t = 0); the grains'
+There is no gravity and there are no contact moments (alpha_b = alpha_t = 0); the grains'
 friction is ``mu`` (0 for the frictionless case). Local non-viscous damping 0.3. The walls
 maxX, maxY, maxZ (indices 1, 3, 5) are stress-servoed to the same target P; minX, minY, minZ
 stay fixed.
@@ -34,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.engine.state import Grains, Walls
 from demcore.protocol.trackers import unbalanced_force
 from theory.jamming import stiffness_number
@@ -106,7 +107,7 @@ def make_scene(n: int, seed: int, mu: float = 0.0, settings: Settings = Settings
     edge = (np.sum(4.0 / 3.0 * np.pi * radius**3) / s.phi0) ** (1.0 / 3.0)
     grains = Grains.from_positions(rsa_positions(radius, edge, rng), radius, RHO)
     walls = Walls.box(np.zeros(3), np.full(3, edge), young=E, ks_ratio=s.ks_ratio, tan_phi=0.0)
-    material = Material(young=E, ks_ratio=s.ks_ratio, alpha_r=0.0, alpha_t=0.0, tan_phi=mu)
+    material = Material(young=E, ks_ratio=s.ks_ratio, alpha_b=0.0, alpha_t=0.0, mu=mu)
     k_max = (edge / (2.0 * R_LO)) ** 2 * 2.0 / math.sqrt(3.0) * E * R_HI
     sim = Simulation(grains, walls, material, s.dt_factor * T0, damping=s.damping,
                      kp=s.gain / k_max, skin=0.3 * R, threads=threads)

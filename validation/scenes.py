@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.engine.state import Grains, Walls
 
 R = 1e-4  # [m]
@@ -22,7 +23,7 @@ def scene(pos, radius, *, box=1.0, young=E, mu=0.364, alpha=0.5, dt=None, heavy=
         g.mass[k] *= HEAVY
         g.inertia[k] *= HEAVY
     w = Walls.box(np.full(3, -box), np.full(3, box), young=young)
-    mat = Material(young=young, tan_phi=mu, alpha_r=alpha, alpha_t=alpha)
+    mat = Material(young=young, mu=mu, alpha_b=alpha, alpha_t=alpha)
     if dt is None:
         dt = 0.6 * R / math.sqrt(young / RHO)
     return Simulation(g, w, mat, dt, skin=0.5 * R)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from demcore.errors import InstabilityError
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, Grains, Walls
 from validation import tolerances as tol
 from validation.scenes import E, R, RHO, bonded_pair, scene
@@ -88,7 +89,7 @@ def test_bond_shear_slope_strength_and_sliding():
     area, overlap = 1e-9, 1e-7
     sim = bonded_pair(overlap, area)
     kn, ks = E * R, 0.25 * E * R
-    mu = sim.material.tan_phi
+    mu = sim.material.mu
     v = 1e-3
     sim.grains.vel[1, 1] = v
     fs, fn = [], []
@@ -112,7 +113,7 @@ def test_unbonded_pair_slides_at_coulomb_limit():
     sim = scene([[0, 0, 0], [2 * R - 1e-7, 0, 0]], [R, R], heavy=(0, 1))
     sim.grains.vel[1, 2] = 1e-2
     sim.run(400)
-    mu = sim.material.tan_phi
+    mu = sim.material.mu
     assert abs(np.linalg.norm(sim.pairs.fs[0]) / (mu * sim.pairs.fn[0]) - 1) < 1e-12
 
 
@@ -174,7 +175,7 @@ def test_energy_conserved_frictionless_gas():
     w = Walls.box(np.zeros(3), np.full(3, edge), young=E)
     m = 4 / 3 * math.pi * R**3 * RHO
     dt = 0.05 * math.pi * math.sqrt(m / (E * R))
-    sim = Simulation(g, w, Material(young=E, tan_phi=0.0, alpha_r=0, alpha_t=0), dt, skin=0.5 * R)
+    sim = Simulation(g, w, Material(young=E, mu=0.0, alpha_b=0, alpha_t=0), dt, skin=0.5 * R)
 
     def energy():
         v_old = sim.grains.vel.copy()

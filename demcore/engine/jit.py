@@ -52,3 +52,14 @@ def njit(fn=None, **extra):
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(fn)
+
+
+CHUNK = 512
+"""Items (pairs, grains) per chunk of a parallel loop."""
+
+
+@numba.njit(cache=True)
+def chunks(n):
+    """How many chunks a parallel loop over n items is cut into: a function of n alone, so
+    every thread count gives the same chunks (and the same bits)."""
+    return max(1, (n + CHUNK - 1) // CHUNK)

@@ -16,30 +16,31 @@ import math
 import numpy as np
 from numba import prange
 
-from demcore.engine.jit import njit
+from demcore.engine.jit import chunks, njit
 from demcore.engine.rotations import rotate_orientation
 
 
 @njit
-def accumulate(pi, pj, f_pair, t1_pair, t2_pair, f_wall, force, torque, w_force):
-    """Add the pair forces and torques onto the grains (fixed order: bitwise reproducible).
-
-    ``force``/``torque`` already hold the wall part; ``w_force`` (6, 3) [N] gets the sum of
-    ``f_wall`` over grains.
+def accumulate(p, out, f_wall, g, w_force):
+    """Add the forces and torques of the real contacts (``p.active``) onto the grains, in the
+    table's order (bitwise reproducible). ``g.force``/``g.torque`` already hold the wall part;
+    ``w_force`` (6, 3) [N] gets the sum of ``f_wall`` over the grains, in grain order.
     """
-    for k in range(len(pi)):
-        i, j = pi[k], pj[k]
+    force, torque = g.force, g.torque
+    for k in range(len(p.i)):
+        if p.active[k] == 0:
+            continue
+        i, j = p.i[k], p.j[k]
         for c in range(3):
-            force[i, c] += f_pair[k, c]
-            force[j, c] -= f_pair[k, c]
-            torque[i, c] += t1_pair[k, c]
-            torque[j, c] += t2_pair[k, c]
-    for w in range(6):
-        for c in range(3):
-            s = 0.0
-            for g in range(f_wall.shape[0]):
-                s += f_wall[g, w, c]
-            w_force[w, c] = s
+            force[i, c] += out.force[k, c]
+            force[j, c] -= out.force[k, c]
+            torque[i, c] += out.torque1[k, c]
+            torque[j, c] += out.torque2[k, c]
+    w_force[:, :] = 0.0
+    for gi in range(f_wall.shape[0]):
+        for w in range(6):
+            for c in range(3):
+                w_force[w, c] += f_wall[gi, w, c]
 
 
 @njit(inline="always")
@@ -49,34 +50,51 @@ def _damp(a, v, damping, dt):
     return a * (1.0 - damping * ((t > 0.0) - (t < 0.0)))
 
 
-@njit(parallel=True)
-def newton(dt, gx, gy, gz, damping, pos, vel, angvel, ori, mass, inertia, force, torque,
-           w_coord, w_vel, gravity, damped, rotate):
-    """One leapfrog step of every grain and wall; returns the number of grains whose new
-    position is not finite (the driver names them). ``gravity``, ``damped``, ``rotate`` (orientation
-    tracking, needed by the moment law only) are compile-time constants of the caller.
-    """
+@njit
+def leapfrog(lo, hi, dt, gravity, damping, g, use_gravity, damped, rotate):
+    """One leapfrog step of grains lo..hi-1 (view g, its arrays taken out once, as in
+    ``contact.pair_contacts``); returns how many new positions are not finite."""
+    pos, vel, angvel, ori = g.pos, g.vel, g.angvel, g.ori
+    force, torque, mass, inertia = g.force, g.torque, g.mass, g.inertia
     bad = 0
-    for g in prange(len(mass)):
+    for gi in range(lo, hi):
         for c in range(3):
-            a = force[g, c] / mass[g]
-            if gravity:
-                a += (gx, gy, gz)[c]
+            a = force[gi, c] / mass[gi]
+            if use_gravity:
+                a += gravity[c]
             if damped:
-                a = _damp(a, vel[g, c], damping, dt)
-            vel[g, c] += dt * a
-            al = torque[g, c] / inertia[g]
+                a = _damp(a, vel[gi, c], damping, dt)
+            vel[gi, c] += dt * a
+            al = torque[gi, c] / inertia[gi]
             if damped:
-                al = _damp(al, angvel[g, c], damping, dt)
-            angvel[g, c] += dt * al
-            pos[g, c] += dt * vel[g, c]
+                al = _damp(al, angvel[gi, c], damping, dt)
+            angvel[gi, c] += dt * al
+            pos[gi, c] += dt * vel[gi, c]
         if rotate:
-            rotate_orientation(ori[g], angvel[g, 0], angvel[g, 1], angvel[g, 2], dt)
-        if not (math.isfinite(pos[g, 0]) and math.isfinite(pos[g, 1])
-                and math.isfinite(pos[g, 2])):
+            rotate_orientation(ori, gi, angvel[gi, 0], angvel[gi, 1], angvel[gi, 2], dt)
+        if not (math.isfinite(pos[gi, 0]) and math.isfinite(pos[gi, 1])
+                and math.isfinite(pos[gi, 2])):
             bad += 1
-    for w in range(6):
-        w_coord[w] += dt * w_vel[w]
+    return bad
+
+
+@njit(parallel=True)
+def newton(dt, gravity, damping, g, w, use_gravity, damped, rotate):
+    """One leapfrog step of every grain (view g; in chunks, as ``contact.sphere_sphere_forces``
+    and for its reason) and wall (view w); returns the number of grains whose new position is
+    not finite (the driver names them). gravity (3,) [m/s^2]; ``use_gravity``, ``damped``,
+    ``rotate`` (orientation tracking, needed by the moment law only) are compile-time
+    constants of the caller.
+    """
+    n = len(g.mass)
+    nc = chunks(n)
+    bad = 0
+    for k in prange(nc):
+        bad += leapfrog(k * n // nc, (k + 1) * n // nc, dt, gravity, damping, g, use_gravity,
+                        damped, rotate)
+    coord, vel = w.coord, w.vel  # not through the tuple in a parallel function (see above)
+    for wi in range(6):
+        coord[wi] += dt * vel[wi]
     return bad
 
 

@@ -15,6 +15,18 @@ def cross(a0, a1, a2, b0, b1, b2):
 
 
 @njit(inline="always")
+def row3(a, k):
+    """Row k of an (n, 3) array as a tuple (a vector by value: no array view)."""
+    return a[k, 0], a[k, 1], a[k, 2]
+
+
+@njit(inline="always")
+def row4(a, k):
+    """Row k of an (n, 4) array as a tuple (a quaternion by value: no array view)."""
+    return a[k, 0], a[k, 1], a[k, 2], a[k, 3]
+
+
+@njit(inline="always")
 def qmul(a0, a1, a2, a3, b0, b1, b2, b3):
     """Hamilton product a b of quaternions (w, x, y, z)."""
     return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
@@ -27,9 +39,9 @@ def qmul(a0, a1, a2, a3, b0, b1, b2, b3):
 def relative_rotation(q1, q2, q1_0, q2_0):
     """Rotation vector Theta [rad] of delta = normalize[(q1 q1_0*)(q2_0 q2*)] (YADE_SPEC §1.5).
 
-    Axis-angle as Eigen 3.4: angle = 2 atan2(|v|, |w|) in [0, pi], axis = sign(w) v/|v|
-    (w = 0 counts as positive); zero when |v| = 0. To first order Theta is the rotation of
-    grain 1 minus that of grain 2 since the contact was created.
+    Quaternions are 4-tuples or rows. Axis-angle as Eigen 3.4: angle = 2 atan2(|v|, |w|) in
+    [0, pi], axis = sign(w) v/|v| (w = 0 counts as positive); zero when |v| = 0. To first
+    order Theta is the rotation of grain 1 minus that of grain 2 since the contact was made.
     """
     a = qmul(q1[0], q1[1], q1[2], q1[3], q1_0[0], -q1_0[1], -q1_0[2], -q1_0[3])
     b = qmul(q2_0[0], q2_0[1], q2_0[2], q2_0[3], q2[0], -q2[1], -q2[2], -q2[3])
@@ -45,16 +57,14 @@ def relative_rotation(q1, q2, q1_0, q2_0):
 
 
 @njit(inline="always")
-def rotate_orientation(q, wx, wy, wz, dt):
-    """Left-multiply q by the exact rotation of angle |w| dt about w, then normalise (in place)."""
+def rotate_orientation(ori, k, wx, wy, wz, dt):
+    """Left-multiply row k of ori (n, 4) by the exact rotation of angle |w| dt about w, then
+    normalise it (in place)."""
+    q0, q1, q2, q3 = ori[k, 0], ori[k, 1], ori[k, 2], ori[k, 3]
     wn = math.sqrt(wx * wx + wy * wy + wz * wz)
     if wn > 0.0:
         half = 0.5 * wn * dt
         s = math.sin(half) / wn
-        r = qmul(math.cos(half), s * wx, s * wy, s * wz, q[0], q[1], q[2], q[3])
-        q[0], q[1], q[2], q[3] = r[0], r[1], r[2], r[3]
-    qn = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    q[0] /= qn
-    q[1] /= qn
-    q[2] /= qn
-    q[3] /= qn
+        q0, q1, q2, q3 = qmul(math.cos(half), s * wx, s * wy, s * wz, q0, q1, q2, q3)
+    qn = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    ori[k, 0], ori[k, 1], ori[k, 2], ori[k, 3] = q0 / qn, q1 / qn, q2 / qn, q3 / qn

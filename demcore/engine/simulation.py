@@ -16,8 +16,8 @@ is a constant ``False`` in the compiled code, so it costs nothing.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import functools
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numba
@@ -26,15 +26,33 @@ import numpy as np
 from demcore.engine import neighbours
 from demcore.engine.contact import (pair_stiffness, sphere_sphere_forces, sphere_wall_forces,
                                     wall_stiffness)
-from demcore.errors import InstabilityError
+from demcore.errors import InstabilityError, StateError
 from demcore.engine.jit import njit
 from demcore.engine.motion import accumulate, critical_timestep, newton
 from demcore.engine.neighbours import max_displacement
-from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Pairs, WallContacts, Walls,
-                    from_arrays, to_arrays)
+from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Material, Pairs,
+                                  WallContacts, Walls, from_arrays, to_arrays)
 from demcore.engine.walls import servo
 
-REBUILD, NONFINITE = 1, 2
+
+class Status(enum.IntEnum):
+    """Why the step kernel returned: all steps done, a neighbour rebuild is due, or a grain's
+    position is not finite."""
+
+    DONE = 0
+    REBUILD = 1
+    NONFINITE = 2
+
+
+class Scratch(NamedTuple):
+    """Per-step slots the kernels write and ``motion.accumulate`` reads: each pair's force on
+    grain i and torques on i and j (M, 3) [N, N m], each grain's force on each wall (N, 6, 3)
+    [N]."""
+
+    force: np.ndarray
+    torque1: np.ndarray
+    torque2: np.ndarray
+    f_wall: np.ndarray
 
 
 class Features(NamedTuple):
@@ -56,69 +74,32 @@ def make_stepper(features: Features):
     # in a later process (numba issues #8578, #10128; reproduced here with numba 0.68.1).
     # Compiling this small loop costs about a second; the kernels it calls stay cached.
     @njit(cache=False)
-    def run(nsteps, step0, dt, material, gravity, damping, kp, max_move, grains, pair_arrays,
-            bond_arrays, wall_arrays, wcontact_arrays, work, counts):
-        young, ks_ratio, alpha_r, alpha_t, tan_phi_new, sigma_n, sigma_s = material
-        pos, vel, angvel, ori, radius, mass, inertia, force, torque, pos_ref = grains
-        (pi, pj, active, born, normal, un, fn, fs, kn, ks, kr, ktw, tan_phi, q1_0, q2_0,
-         twist, bending, bond) = pair_arrays
-        b_area, b_mode, b_step = bond_arrays
-        (w_coord, w_vel, w_force, w_young, w_ks_ratio, w_tan_phi, w_servo, w_target, w_vmax,
-         w_place) = wall_arrays
-        c_active, c_sign, c_un, c_fn, c_fs, c_kn, c_ks, c_tan_phi = wcontact_arrays
-        f_pair, t1_pair, t2_pair, f_wall = work
+    def run(nsteps, step0, dt, m, gravity, damping, kp, max_move, g, pos_ref, p, b, w, c,
+            scratch, counts):
         for s in range(nsteps):
             step = step0 + s
-            sphere_wall_forces(dt, young, ks_ratio, tan_phi_new, pos, vel, angvel, radius,
-                               w_coord, w_vel, w_young, w_ks_ratio, w_tan_phi, c_active,
-                               c_sign, c_un, c_fn, c_fs, c_kn, c_ks, c_tan_phi, f_wall, force,
-                               torque)
-            made, tens, shear, erased = sphere_sphere_forces(
-                step, dt, young, ks_ratio, alpha_r, alpha_t, tan_phi_new, sigma_n, sigma_s,
-                pos, vel, angvel, ori, radius, pi, pj, active, born, normal, un, fn, fs, kn,
-                ks, kr, ktw, tan_phi, q1_0, q2_0, twist, bending, bond, b_area, b_mode,
-                b_step, f_pair, t1_pair, t2_pair, MOMENTS, BONDS)
+            sphere_wall_forces(dt, m, g, w, c, scratch.f_wall)
+            made, tens, shear, erased = sphere_sphere_forces(step, dt, m, g, p, b, scratch,
+                                                             MOMENTS, BONDS)
             counts[0] += made
             counts[1] += tens
             counts[2] += shear
             counts[3] += erased
-            accumulate(pi, pj, f_pair, t1_pair, t2_pair, f_wall, force, torque, w_force)
+            accumulate(p, scratch, scratch.f_wall, g, w.force)
             if SERVO:
-                servo(w_coord, w_vel, w_force, w_servo, w_target, w_vmax, w_place, kp, dt, pos,
-                      radius)
-            bad = newton(dt, gravity[0], gravity[1], gravity[2], damping, pos, vel, angvel,
-                         ori, mass, inertia, force, torque, w_coord, w_vel, GRAVITY, DAMPING,
-                         MOMENTS)
+                servo(w, kp, dt, g)
+            bad = newton(dt, gravity, damping, g, w, GRAVITY, DAMPING, MOMENTS)
             if bad > 0:
-                return s + 1, NONFINITE
-            if max_displacement(pos, pos_ref) >= max_move:
-                return s + 1, REBUILD
-        return nsteps, 0
+                return s + 1, Status.NONFINITE
+            if max_displacement(g.pos, pos_ref) >= max_move:
+                return s + 1, Status.REBUILD
+        return nsteps, Status.DONE
 
     return run
 
 
 _TABLES = (("g_", Grains, "grains"), ("w_", Walls, "walls"), ("p_", Pairs, "pairs"),
            ("c_", WallContacts, "wall_contacts"), ("b_", Bonds, "bonds"))
-
-
-@dataclass
-class Material:
-    """The grains' current material: young [Pa], ks_ratio (YADE poisson) [-], alpha_r,
-    alpha_t [-], tan_phi [-] (friction given to new contacts), sigma_n, sigma_s [Pa]."""
-
-    young: float
-    ks_ratio: float = 0.25
-    alpha_r: float = 0.5
-    alpha_t: float = 0.5
-    tan_phi: float = float(np.tan(np.radians(20.0)))
-    sigma_n: float = 2.75e6
-    sigma_s: float = 6.6e6
-
-    def astuple(self):
-        return (float(self.young), float(self.ks_ratio), float(self.alpha_r),
-                float(self.alpha_t), float(self.tan_phi), float(self.sigma_n),
-                float(self.sigma_s))
 
 
 class Simulation:
@@ -162,8 +143,8 @@ class Simulation:
         self._pos_ref = g.pos.copy()
         self._radius_ref = g.radius.copy()
         m = self.pairs.m
-        self._work = (np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
-                      np.zeros((g.n, 6, 3)))
+        self._scratch = Scratch(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
+                                np.zeros((g.n, 6, 3)))
 
     def _max_move(self) -> float:
         """Displacement [m] allowed before the list must be rebuilt (half skin - growth)."""
@@ -172,7 +153,7 @@ class Simulation:
     @property
     def features(self) -> Features:
         m = self.material
-        return Features(moments=m.alpha_r > 0 or m.alpha_t > 0,
+        return Features(moments=m.alpha_b > 0 or m.alpha_t > 0,
                         bonds=bool(np.any(self.bonds.mode == INTACT)),
                         gravity=bool(np.any(self.gravity != 0)), damping=self.damping > 0,
                         servo=bool(np.any(self.walls.servo)))
@@ -206,29 +187,22 @@ class Simulation:
         while done < nsteps:
             if self._max_move() <= 0.0:
                 self._rebuild()
-            g, p, b, w, c = self.grains, self.pairs, self.bonds, self.walls, self.wall_contacts
+            g = self.grains
             k, status = stepper(
-                nsteps - done, self.step, self.dt, self.material.astuple(), self.gravity,
-                self.damping, self.kp, self._max_move(),
-                (g.pos, g.vel, g.angvel, g.ori, g.radius, g.mass, g.inertia, g.force,
-                 g.torque, self._pos_ref),
-                (p.i, p.j, p.active, p.born, p.normal, p.un, p.fn, p.fs, p.kn, p.ks, p.kr,
-                 p.ktw, p.tan_phi, p.q1_0, p.q2_0, p.twist, p.bending, p.bond),
-                (b.area, b.mode, b.step),
-                (w.coord, w.vel, w.force, w.young, w.ks_ratio, w.tan_phi, w.servo, w.target,
-                 w.vmax, w.place),
-                (c.active, c.sign, c.un, c.fn, c.fs, c.kn, c.ks, c.tan_phi),
-                self._work, self.counts)
+                nsteps - done, self.step, self.dt, self.material.view(), self.gravity,
+                self.damping, self.kp, self._max_move(), g.view(), self._pos_ref,
+                self.pairs.view(), self.bonds.view(), self.walls.view(),
+                self.wall_contacts.view(), self._scratch, self.counts)
             done += k
             self.step += k
-            if status & NONFINITE:
+            if status == Status.NONFINITE:
                 bad = np.flatnonzero(~np.all(np.isfinite(g.pos), axis=1))
                 f = np.linalg.norm(g.force[bad[0]])
                 raise InstabilityError(
                     f"non-finite position of grain {bad[0]} ({len(bad)} grains) at step "
                     f"{self.step}; its last contact force was {f:.3g} N; dt = {self.dt:.4g} s "
                     f"against a critical step of {self.critical_step()[0]:.4g} s")
-            if status & REBUILD:
+            if status == Status.REBUILD:
                 self._rebuild()
             self.check_timestep()
 
@@ -247,7 +221,13 @@ class Simulation:
     def from_state(cls, arrays: dict, meta: dict) -> "Simulation":
         """Inverse of :meth:`state`."""
         tables = {name: from_arrays(kind, arrays, prefix) for prefix, kind, name in _TABLES}
-        sim = cls(tables["grains"], tables["walls"], Material(**meta["material"]), meta["dt"],
+        try:
+            material = Material(**meta["material"])
+        except TypeError:
+            raise StateError(f"the state's material {sorted(meta['material'])} is not "
+                             f"{[f.name for f in dataclasses.fields(Material)]}: it was "
+                             "written by another version of debond; prepare it again") from None
+        sim = cls(tables["grains"], tables["walls"], material, meta["dt"],
                   gravity=meta["gravity"], damping=meta["damping"], kp=meta["kp"],
                   skin=meta["skin"], pairs=tables["pairs"],
                   wall_contacts=tables["wall_contacts"], bonds=tables["bonds"],
@@ -266,7 +246,7 @@ class Simulation:
         p, g, m = self.pairs, self.grains, self.material
         e = np.broadcast_to(np.asarray(young_pairs, dtype=np.float64), (p.m,))
         r1, r2 = g.radius[p.i], g.radius[p.j]
-        kn, ks, kr, ktw = pair_stiffness(r1, r2, e, m.ks_ratio, m.alpha_r, m.alpha_t)
+        kn, ks, kr, ktw = pair_stiffness(r1, r2, e, m.ks_ratio, m.alpha_b, m.alpha_t)
         on = p.active != 0
         if shear_form == "total":
             p.fs[on] *= np.divide(ks[on], p.ks[on], out=np.ones(on.sum()),

@@ -1,8 +1,10 @@
 """State of the scene as explicit structs of arrays, MODEL.md §2-§3.
 
 Every field is a NumPy array (or a scalar) with its shape, dtype and SI unit given below.
-Kernels receive the arrays, never these objects; only the kernels of the module that owns a
-table write into it (contact.py the contact tables, motion.py the grains, walls.py the walls).
+Kernels receive a table's :meth:`Table.view`, a NamedTuple of its arrays made from the
+dataclass's fields (``Grains.View``, ...), so a new field is declared once, here, and a kernel
+reads it as ``p.kn[k]``; only the kernels of the module that owns a table write into it
+(contact.py the contact tables, motion.py the grains, walls.py the walls).
 
 Walls are the six faces of an axis-aligned box, in YADE's ``aabbWalls`` order
 ``minX, maxX, minY, maxY, minZ, maxZ`` (index ``w``, axis ``w // 2``, outward normal sign
@@ -10,6 +12,7 @@ Walls are the six faces of an axis-aligned box, in YADE's ``aabbWalls`` order
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 from dataclasses import dataclass
 
@@ -24,8 +27,52 @@ TOP, LATERAL = WALL_NAMES.index("maxZ"), WALL_NAMES.index("maxX")
 INTACT, BROKEN_TENSION, BROKEN_SHEAR, BROKEN_CHEMICAL = 0, 1, 2, 3
 
 
+class Table:
+    """A struct of arrays; :meth:`view` gives the NamedTuple of its fields a kernel takes."""
+
+    __slots__ = ()
+    View = None
+
+    def view(self):
+        return self.View(*(getattr(self, name) for name in self.View._fields))
+
+
+def _view_type(cls) -> type:
+    """The NamedTuple type ``<Table>View`` of a table's fields, in this module (numba's cache
+    pickles a kernel's argument types by name)."""
+    cls.View = collections.namedtuple(cls.__name__ + "View",
+                                      [f.name for f in dataclasses.fields(cls)],
+                                      module=__name__)
+    return cls.View
+
+
 @dataclass(slots=True)
-class Grains:
+class Material(Table):
+    """The grains' current material, MODEL.md §3 (the names of ``CaseParams``).
+
+    young E [Pa] of new contacts; ks_ratio nu = k_s/k_n [-] (YADE ``poisson``); alpha_b,
+    alpha_t [-]: bending and twisting stiffness factors (YADE ``alphaKr``, ``alphaKtw``); mu
+    [-]: friction coefficient tan(phi) given to new contacts; sigma_n, sigma_s [Pa]: tensile
+    and shear strength of the cement.
+    """
+
+    young: float
+    ks_ratio: float = 0.25
+    alpha_b: float = 0.5
+    alpha_t: float = 0.5
+    mu: float = float(np.tan(np.radians(20.0)))
+    sigma_n: float = 2.75e6
+    sigma_s: float = 6.6e6
+
+    def view(self):
+        return self.View(*(float(getattr(self, name)) for name in self.View._fields))
+
+
+MaterialView = _view_type(Material)
+
+
+@dataclass(slots=True)
+class Grains(Table):
     """Spheres.
 
     pos (N, 3) float64 [m]; vel (N, 3) [m/s] and angvel (N, 3) [rad/s] at half steps (leapfrog);
@@ -61,8 +108,11 @@ class Grains:
         return len(self.radius)
 
 
+GrainsView = _view_type(Grains)
+
+
 @dataclass(slots=True)
-class Walls:
+class Walls(Table):
     """Six axis-aligned planar walls.
 
     coord (6,) [m]: position of each plane along its axis; vel (6,) [m/s] along its axis;
@@ -110,8 +160,11 @@ class Walls:
         return sign * self.force[w, w // 2] / self.area(w)
 
 
+WallsView = _view_type(Walls)
+
+
 @dataclass(slots=True)
-class Pairs:
+class Pairs(Table):
     """Sphere-sphere candidate pairs with their contact history (persistent table).
 
     The table holds every pair closer than r_i + r_j + skin at the last neighbour rebuild
@@ -155,8 +208,11 @@ class Pairs:
         return len(self.i)
 
 
+PairsView = _view_type(Pairs)
+
+
 @dataclass(slots=True)
-class WallContacts:
+class WallContacts(Table):
     """Sphere-wall contacts, dense (N, 6): one slot per grain and wall.
 
     active (N, 6) int8; sign (N, 6) int8: the stored normal is ``sign * e_axis`` (from the
@@ -180,8 +236,11 @@ class WallContacts:
                    z(), z(), z(3), z(), z(), z())
 
 
+WallContactsView = _view_type(WallContacts)
+
+
 @dataclass(slots=True)
-class Bonds:
+class Bonds(Table):
     """Cement bonds made at cementation (MODEL.md §5 f), kept after they break.
 
     i, j (B,) int32 grains; area (B,) [m^2] current bond surface A_b; area0 (B,) [m^2] at
@@ -214,6 +273,9 @@ class Bonds:
 
     def count(self, mode: int) -> int:
         return int(np.count_nonzero(self.mode == mode))
+
+
+BondsView = _view_type(Bonds)
 
 
 def to_arrays(obj, prefix: str) -> dict:

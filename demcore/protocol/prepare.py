@@ -26,7 +26,8 @@ import time
 
 import numpy as np
 
-from demcore.engine.simulation import Material, Simulation
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import Material
 from demcore.errors import ParameterError
 from demcore.protocol.oedometer import Oedometer
 from demcore.protocol.params import CaseParams
@@ -46,8 +47,8 @@ def initial_sample(params: CaseParams, rng) -> Oedometer:
     young = p.young_cemented
     walls = Walls.box(np.zeros(3), np.full(3, edge), young=p.wall_young or young,
                       ks_ratio=p.ks_ratio)
-    material = Material(young=young, ks_ratio=p.ks_ratio, alpha_r=0.0, alpha_t=0.0,
-                        tan_phi=p.mu_ic, sigma_n=p.sigma_n, sigma_s=p.sigma_s)
+    material = Material(young=young, ks_ratio=p.ks_ratio, alpha_b=0.0, alpha_t=0.0,
+                        mu=p.mu_ic, sigma_n=p.sigma_n, sigma_s=p.sigma_s)
     sim = Simulation(grains, walls, material, 1.0, damping=p.damping_ic, kp=p.servo_kp,
                      skin=p.skin)
     oedo = Oedometer(sim, p)
@@ -116,8 +117,8 @@ def skeleton(params: CaseParams, progress=None) -> tuple[Oedometer, np.random.Ge
     record["phases"].append(oedo.equilibrate("d", progress=progress))
     record["after_d"] = _state(oedo)
     # e: friction and moments on, contacts reset, at rest, damping from here on p.damping
-    sim.material = Material(young=p.young_cemented, ks_ratio=p.ks_ratio, alpha_r=p.alpha_b,
-                            alpha_t=p.alpha_t, tan_phi=p.mu, sigma_n=p.sigma_n,
+    sim.material = Material(young=p.young_cemented, ks_ratio=p.ks_ratio, alpha_b=p.alpha_b,
+                            alpha_t=p.alpha_t, mu=p.mu, sigma_n=p.sigma_n,
                             sigma_s=p.sigma_s)
     sim.pairs.active[:] = 0
     sim.wall_contacts.active[:] = 0
