@@ -23,11 +23,12 @@ from reports.bonds import preparation_table, rupture_modes
 from reports.cases import describe, label, load_runs
 from reports.curves import delta_k0, k0_models, k0_surface, k0_variants, k0_xi, micro_xi
 from reports.fabric_plots import force_extremes, force_polar
+from reports.size import k0_size, size_table
 from reports.findings import findings_table
 from reports.stress import check_phi, failure_table, friction_angle, mohr
 
 FIGURES = (k0_xi, k0_models, k0_variants, micro_xi, k0_surface, delta_k0, force_polar,
-           force_extremes, rupture_modes, mohr)
+           force_extremes, rupture_modes, mohr, k0_size)
 """The figure functions, in the report's order (``mohr`` also takes the friction angle)."""
 
 DPI = 110
@@ -68,7 +69,8 @@ def build_report(directory, out=None, *, phi_deg=None):
         plot.figure.savefig(out / f"{plot.name}.pdf")
         plots.append(plot)
     failures, stopped = _outcomes(Path(directory) / STATUS_FILE)
-    tables = [findings_table(runs, stopped), preparation_table(runs), failure_table(runs, phi)]
+    tables = [findings_table(runs, stopped), preparation_table(runs), failure_table(runs, phi),
+              size_table(runs)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])

@@ -1,0 +1,64 @@
+"""Tests of reports.size: the k0-against-N table and its verdict on runs built to pass or fail
+the brief's rule (estimate inside the bar, 95 % interval at most twice as wide)."""
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from reports.cases import Run
+from reports.size import TOLERANCE, difference, k0_size, size_table, smallest_n
+
+
+def run(n, seed, k0_end, cementation="13MB", k0_init=0.7):
+    data = xr.Dataset({"k0": ("step", np.array([k0_init, k0_end])), "grains": ((), n),
+                       "status": ((), "complete")})
+    coords = dict(cementation=cementation, pressure=1e6, k0_init=k0_init, model="global",
+                  seed=seed, variant=f"grains={n}")
+    return Run(coords, data)
+
+
+def runs_at(n, mean, spread, seeds=5):
+    offsets = np.linspace(-1.0, 1.0, seeds) * spread
+    return [run(n, s, mean + d) for s, d in enumerate(offsets)]
+
+
+def test_welch_difference_matches_scipy():
+    """The 95 % half-width is t(0.975, Welch dof) times the Welch standard error: compared
+    with scipy's own Welch test (its confidence interval, scipy >= 1.11)."""
+    from scipy import stats
+
+    a, b = [0.31, 0.33, 0.30, 0.35, 0.32], [0.29, 0.28, 0.31, 0.30]
+    diff, half = difference(a, b)
+    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert diff == pytest.approx(np.mean(a) - np.mean(b), abs=1e-15)
+    assert half == pytest.approx(0.5 * (ci.high - ci.low), rel=1e-10)
+
+
+def test_smallest_n_needs_a_narrow_interval_and_a_small_difference():
+    close = runs_at(1000, 0.300, 0.002) + runs_at(3000, 0.305, 0.002)   # inside, narrow
+    far = runs_at(200, 0.340, 0.002)                                      # 0.035 away
+    noisy = runs_at(500, 0.305, 0.06)                                     # inside, wide
+    table = size_table(close + far + noisy)
+    verdict = {int(row[4]): row[-1] for row in table.rows}
+    assert verdict == {200: "no", 500: "no", 1000: "yes", 3000: "reference"}
+    # 500 fails, so 1000 is the smallest N from which every larger N stands for 3000
+    assert list(smallest_n(close + far + noisy).values()) == [1000]
+    assert "1000" in table.caption
+
+
+def test_half_width_bound_is_twice_the_bar():
+    """A difference of 0 with a 95 % half-width just under 2 x TOLERANCE passes, just over
+    fails (the bar is +-TOLERANCE: width 2 TOLERANCE; the interval may be twice as wide)."""
+    ref = runs_at(3000, 0.3, 0.0)
+    for spread, expected in ((0.019, "yes"), (0.022, "no")):  # half-width 0.98 spread
+        rows = size_table(runs_at(1000, 0.3, spread) + ref).rows
+        half = float(rows[0][9])
+        assert (half <= 2 * TOLERANCE) == (expected == "yes"), half
+        assert rows[0][-1] == expected
+
+
+def test_one_grain_count_gives_a_placeholder():
+    plot = k0_size(runs_at(200, 0.3, 0.01))
+    assert "no case to draw" in plot.figure.axes[0].texts[0].get_text()
+    assert math.isnan(difference([0.3], [0.3, 0.31])[1])
