@@ -33,7 +33,8 @@ import time
 
 import numpy as np
 
-from yade import *  # noqa: F401,F403  (O, utils and the engines; harmless when imported)
+AS_SCRIPT = __name__ == "__main__"  # before the star import, which sets __name__ to 'yade'
+from yade import *  # noqa: E402,F401,F403  (O, utils and the engines; harmless when imported)
 from yade.config import version
 from yade.minieigenHP import Vector3  # the script's globals have it, an importer's not
 
@@ -369,5 +370,5 @@ def main():
     print("yade_driver: done %s" % out_dir)
 
 
-if __name__ == "__main__":
+if AS_SCRIPT:
     main()

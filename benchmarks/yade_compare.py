@@ -1,0 +1,212 @@
+"""debond beside YADE (issue 14, item 4): the same sample, and over samples.
+
+    python benchmarks/yade_compare.py run OUT [--grains 500] [--seeds 10] [--jobs 2]
+                                          [--cases 13MB:0.7:global,...]
+    python benchmarks/yade_compare.py report OUT            # markdown tables, OUT/k0_xi.png
+
+Needs YADE (``apt-get install yade``; never needed by the tests). For each case of
+:data:`CASES` and each seed, with the same case parameters and preset (``fast`` by default):
+
+- YADE runs debond's procedure (``benchmarks/yade_driver.py``, a-h and the dissolution) into
+  ``OUT/yade/NAME/``, then ``debond import-yade`` makes ``OUT/yade_nc/NAME.yade.nc``;
+- debond runs the same case and seed into ``OUT/debond/``;
+- (a) same sample, for the first seed: debond dissolves YADE's own state after h
+  (``demcore.yade.oedometer_from_yade``) three times, as it is and with one grain moved by
+  +-1e-12 of its radius (the chaos floor of that state), into ``OUT/same/NAME.json``.
+
+Every step is skipped when its output exists, so an interrupted run resumes. ``report``
+prints, per case: (a) the final k0 of YADE and of debond from YADE's sample, their
+difference and the chaos floor beside it (the bar: within twice the floor); (b) over samples
+the mean and sd of each code's final k0, the difference of the means with its Welch 95 %
+interval (``reports.size.difference``) and the verdict of the brief's rule for a bar of 0.01
+(estimate inside, interval at most twice as wide). YADE costs 10-20 minutes per 500-grain
+case and core with ``fast``: 5 cases x 10 seeds is about 12 core-hours.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from demcore.experiment import case_name  # noqa: E402
+from demcore.protocol.params import make_case  # noqa: E402
+
+CASES = (("13MB", 0.7, "global"), ("13MB", 0.2, "global"), ("13MB", 0.7, "constant"),
+         ("2T", 0.7, "global"), ("2T", 0.2, "global"))
+"""(cementation, k0_init, stiffness model) at 1 MPa: the cases of issue 14."""
+PRESSURE = 1e6
+KICK = 1e-12
+BAR = 0.01
+
+
+def _case(cem, k0, model, seed, args):
+    return make_case(cem, PRESSURE, k0, model=model, seed=seed, grains=args.grains,
+                     preset=args.preset)
+
+
+def _env():
+    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def run_yade(params, out: Path) -> Path:
+    """YADE's run of the case (resumes nothing inside a run: a run without ``done`` starts
+    again); returns the imported results file."""
+    from demcore.yade import case_json
+
+    name = case_name(params)
+    folder = out / "yade" / name
+    target = out / "yade_nc" / f"{name}.yade.nc"
+    if target.exists():
+        return target
+    if not (folder / "done").exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "case.json").write_text(json.dumps(case_json(params)))
+        with open(folder / "yade.log", "w") as log:
+            subprocess.run(["yade", "-n", "-x", "-j1", str(ROOT / "benchmarks/yade_driver.py"),
+                            str(folder / "case.json"), str(folder)], stdout=log,
+                           stderr=subprocess.STDOUT, check=True, env=_env())
+    subprocess.run([sys.executable, "-m", "demcore.cli", "import-yade", str(folder), "--out",
+                    str(out / "yade_nc")], check=True, env=_env(), capture_output=True)
+    return target
+
+
+def run_debond(params, out: Path) -> None:
+    """debond's run of the same case and seed (``debond run`` skips a complete result)."""
+    args = ["--cementation", params.cementation, "--pressure", repr(params.pressure),
+            "--k0", repr(params.k0_init), "--model", params.model, "--grains",
+            str(params.grains), "--preset", params.preset, "--seed", str(params.seed)]
+    res = subprocess.run([sys.executable, "-m", "demcore.cli", "run", *args, "--quiet",
+                          "--threads", "1", "--out", str(out / "debond")], env=_env(),
+                         capture_output=True, text=True)
+    if res.returncode not in (0, 3):  # 3: a physical stop, an outcome
+        raise RuntimeError(res.stderr[-2000:])
+
+
+def same_sample(params, out: Path) -> None:
+    """debond from YADE's state after h, as it is and kicked by +-KICK (the chaos floor)."""
+    target = out / "same" / f"{case_name(params)}.json"
+    if target.exists():
+        return
+    from demcore.protocol.dissolve import Dissolution
+    from demcore.yade import oedometer_from_yade
+
+    state = out / "yade" / case_name(params) / "after_h.npz"
+    curves = {}
+    for label, kick in (("debond", 0.0), ("kick+", KICK), ("kick-", -KICK)):
+        oedo, _ = oedometer_from_yade(state, params)
+        oedo.sim.grains.pos[0, 0] += kick * oedo.sim.grains.radius[0]
+        diss = Dissolution.start(oedo)
+        k0 = [diss.snapshot(oedo)["k0"]]
+        while not diss.done(oedo):
+            k0.append(diss.increment(oedo)["k0"])
+        curves[label] = [float(k) for k in k0]
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(".tmp")
+    tmp.write_text(json.dumps(curves))
+    tmp.replace(target)
+
+
+def _task(cem, k0, model, seed, args, out):
+    params = _case(cem, k0, model, seed, args)
+    run_yade(params, out)
+    run_debond(params, out)
+    if seed == args.first_seed:
+        same_sample(params, out)
+    return case_name(params)
+
+
+def run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    cases = CASES if not args.cases else [
+        (c, float(k), m) for c, k, m in (item.split(":") for item in args.cases.split(","))]
+    tasks = [(c, k, m, s) for c, k, m in cases for s in seeds]
+    with cf.ProcessPoolExecutor(args.jobs) as pool:
+        futures = {pool.submit(_task, *t, args, out): t for t in tasks}
+        for n, fut in enumerate(cf.as_completed(futures), 1):
+            try:
+                print(f"[{n}/{len(tasks)}] {fut.result()}", flush=True)
+            except Exception as exc:  # noqa: BLE001  (reported, the others go on)
+                print(f"[{n}/{len(tasks)}] {futures[fut]} failed: {exc}", flush=True)
+
+
+def _finals(folder: Path, pattern: str):
+    """{(cementation, k0_init, model): [final k0 of each seed]} of the results files."""
+    import xarray as xr
+
+    out = {}
+    for path in sorted(folder.glob(pattern)):
+        with xr.open_dataset(path) as ds:
+            if ds.attrs.get("status") != "complete":
+                continue
+            k0 = ds["k0"].values
+            key = (ds.attrs["cementation"], float(ds["k0_init"]), ds.attrs["model"])
+            out.setdefault(key, []).append(float(k0[np.isfinite(k0)][-1]))
+    return out
+
+
+def report(args):
+    from reports.size import difference, summary
+
+    out = Path(args.out)
+    yade = _finals(out / "yade_nc", "*.yade.nc")
+    ours = _finals(out / "debond", "*.nc")
+    print("(a) same sample: debond from YADE's state after h (first seed)\n")
+    print("| case | YADE final k0 | debond final k0 | difference | chaos floor | within 2 floors |")
+    print("|---|---|---|---|---|---|")
+    for path in sorted((out / "same").glob("*.json")):
+        curves = json.loads(path.read_text())
+        params_name = path.stem
+        yade_nc = out / "yade_nc" / f"{params_name}.yade.nc"
+        if not yade_nc.exists():
+            continue
+        import xarray as xr
+
+        with xr.open_dataset(yade_nc) as ds:
+            y = float(ds["k0"].values[-1])
+        d = curves["debond"][-1]
+        floor = max(abs(curves["kick+"][-1] - d), abs(curves["kick-"][-1] - d))
+        print(f"| {params_name} | {y:.4f} | {d:.4f} | {d - y:+.4f} | {floor:.4f} | "
+              f"{'yes' if abs(d - y) <= 2 * floor else 'no'} |")
+    print(f"\n(b) over samples (bar {BAR}: the difference inside, its 95 % interval at most "
+          "twice as wide)\n")
+    print("| case | YADE n, mean, sd | debond n, mean, sd | debond - YADE | 95 % half-width | "
+          "within the bar |")
+    print("|---|---|---|---|---|---|")
+    for key in sorted(set(yade) & set(ours)):
+        (ny, my, sy), (nd, md, sd) = summary(yade[key]), summary(ours[key])
+        diff, half = difference(ours[key], yade[key])
+        verdict = "yes" if abs(diff) <= BAR and half <= 2 * BAR else "no"
+        print(f"| {key[0]} {key[2]} from {key[1]:g} | {ny}, {my:.4f}, {sy:.4f} | {nd}, "
+              f"{md:.4f}, {sd:.4f} | {diff:+.4f} | {half:.4f} | {verdict} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("out")
+    r.add_argument("--grains", type=int, default=500)
+    r.add_argument("--seeds", type=int, default=10)
+    r.add_argument("--first-seed", type=int, default=1)
+    r.add_argument("--preset", default="fast")
+    r.add_argument("--jobs", type=int, default=os.cpu_count())
+    r.add_argument("--cases", help="CEM:K0:MODEL,... (default: the five of CASES)")
+    p = sub.add_parser("report")
+    p.add_argument("out")
+    args = ap.parse_args(argv)
+    return run(args) if args.command == "run" else report(args)
+
+
+if __name__ == "__main__":
+    main()
