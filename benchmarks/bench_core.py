@@ -15,7 +15,9 @@ a temporary git worktree, and this tree and REF's run the same fixture on one th
 alternating rounds (each its own process, kernels warmed up first), so both see the same
 machine load. It prints each round's rates, the median ratio this/REF and the largest
 position difference between the two after the same steps (in grain radii: round-off only
-where a change keeps the physics). The last line reads ``ratio: X``.
+where a change keeps the physics). The last line reads ``ratio: X``, the ratio of the best
+rate of each (on a shared machine a round's rate only drops under load, so the best of a few
+rounds is the least disturbed estimate), with the median of the rounds' ratios beside it.
 """
 from __future__ import annotations
 
@@ -68,19 +70,23 @@ def against(ref: str, fixture: str, steps: int, rounds: int):
                        check=True, capture_output=True)
         try:
             radius = np.load(fixture)["radius"].mean()
-            ratios = []
+            ratios, rates = [], []
             for r in range(rounds):
                 a = _rate_in(ROOT, fixture, steps, Path(tmp) / "a.npy")
                 b = _rate_in(base, fixture, steps, Path(tmp) / "b.npy")
                 diff = np.max(np.abs(np.load(Path(tmp) / "a.npy") - np.load(Path(tmp) / "b.npy")))
                 ratios.append(a / b)
+                rates.append((a, b))
                 print(f"round {r + 1}: this {a:8.1f} steps/s, {ref} {b:8.1f} steps/s, "
                       f"ratio {a / b:.3f}, max |dx| {diff / radius:.2e} R")
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
                            capture_output=True)
-    print(json.dumps(dict(ref=ref, steps=steps, rounds=rounds, ratios=ratios)))
-    print(f"ratio: {float(np.median(ratios)):.3f}")
+    best = max(a for a, _ in rates) / max(b for _, b in rates)
+    print(json.dumps(dict(ref=ref, steps=steps, rounds=rounds, ratios=ratios,
+                          median_ratio=float(np.median(ratios)))))
+    print(f"ratio: {best:.3f} (best rate of each over the rounds; median of the rounds' "
+          f"ratios {float(np.median(ratios)):.3f})")
 
 
 def yade_scene(path: Path):
