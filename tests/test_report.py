@@ -46,7 +46,9 @@ def check_figures(html_path):
 def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     small_sweep(tmp_path)
     page = check_figures(build_report(tmp_path))
-    assert "Not drawn" not in page  # every figure has cases to draw in this sweep
+    # every figure has cases to draw in this sweep but k0_size, which needs several N
+    assert page.count("Not drawn") == 1
+    assert "Not drawn: the study has no case run at more than one grain count N" in page
     assert "Cases: 10 cases" in page  # rupture modes: every case
     assert "Cases: 9 cases" in page  # delta k0: the main grid's cases
     assert "5 of 5 cases lie inside the window. Cases: 5 cases" in page  # k0(xi): global
