@@ -21,12 +21,12 @@ from demcore.engine.rotations import rotate_orientation
 
 
 @njit
-def accumulate(p, out, f_wall, g, w_force):
+def accumulate(p, out, g, w_force):
     """Add the forces and torques of the real contacts (``p.active``) onto the grains, in the
     table's order (bitwise reproducible). ``g.force``/``g.torque`` already hold the wall part;
-    ``w_force`` (6, 3) [N] gets the sum of ``f_wall`` over the grains, in grain order.
+    ``w_force`` (6, 3) [N] gets the sum of ``out.f_wall`` over the grains, in grain order.
     """
-    force, torque = g.force, g.torque
+    force, torque, f_wall = g.force, g.torque, out.f_wall
     for k in range(len(p.i)):
         if p.active[k] == 0:
             continue
@@ -92,7 +92,7 @@ def newton(dt, gravity, damping, g, w, use_gravity, damped, rotate):
     for k in prange(nc):
         bad += leapfrog(k * n // nc, (k + 1) * n // nc, dt, gravity, damping, g, use_gravity,
                         damped, rotate)
-    coord, vel = w.coord, w.vel  # not through the tuple in a parallel function (see above)
+    coord, vel = w.coord, w.vel  # not through the tuple in a parallel function (numba #7135, see contact.sphere_sphere_forces)
     for wi in range(6):
         coord[wi] += dt * vel[wi]
     return bad

@@ -85,7 +85,7 @@ def make_stepper(features: Features):
             counts[1] += tens
             counts[2] += shear
             counts[3] += erased
-            accumulate(p, scratch, scratch.f_wall, g, w.force)
+            accumulate(p, scratch, g, w.force)
             if SERVO:
                 servo(w, kp, dt, g)
             bad = newton(dt, gravity, damping, g, w, GRAVITY, DAMPING, MOMENTS)
