@@ -11,7 +11,8 @@ random positions in both codes; the states then differ by round-off and chaos.
 
 Steps a-h, then the dissolution (global, local or constant stiffness model) with debond's
 servo (v = sgn(dF) min(|kp dF|/dt, v_max)), equilibrium test (unbalanced force and servo
-error, every check_interval steps, min_checks in dissolution) and dA schedule. The switches
+error, every check_interval steps, min_checks in dissolution), dA schedule and servo_scaling
+(the gain in dissolution follows the mean contact modulus where asked). The switches
 of the authors' script (``demcore.protocol.params``: ``wall_approach``, ``equilibrium_cap``) are read
 from the case and act here as in debond.
 
@@ -55,6 +56,7 @@ class Driver:
         self.record = {"phases": []}
         self.n_bond_f, self.a_ref = 0, 0.0
         self.cemented = False
+        self.kp = float(self.p["servo_kp"])  # servo_scaling 'modulus': follows E_m in dissolution
         self.servo_on = {TOP: False, LATERAL: False}
         self.target = {TOP: 0.0, LATERAL: 0.0}
         self.t0 = time.perf_counter()
@@ -132,7 +134,7 @@ class Driver:
                 continue
             _, area = self.stress(wall)
             df = force - self.target[wall] * area
-            v = min(abs(p["servo_kp"] * df) / O.dt, factor * p["r_mean"] / O.dt)
+            v = min(abs(self.kp * df) / O.dt, factor * p["r_mean"] / O.dt)
             vel = [0.0, 0.0, 0.0]
             vel[wall // 2] = math.copysign(v, df) if df != 0 else 0.0
             body.state.vel = Vector3(*vel)
@@ -176,10 +178,12 @@ class Driver:
 
     # --- the stiffness model (MODEL.md §6) ----------------------------------------------------
     def update_moduli(self):
-        if not self.cemented or self.p["model"] == "constant":
-            return
+        """The stiffness model on every contact and wall; returns E_m [Pa], the mean contact
+        modulus (debond's Oedometer.moduli()[2])."""
         p, c = self.p, self.c
         e_cem, e_u = c["young_cemented"], p["young_untreated"]
+        if not self.cemented or p["model"] == "constant":
+            return e_cem
         nu, ab, at = p["ks_ratio"], p["alpha_b"], p["alpha_t"]
         contacts = self.sphere_contacts()
         if p["model"] == "global":
@@ -207,6 +211,7 @@ class Driver:
         for m in O.materials:
             m.young = e_new if m.label == "grains" else e_wall
         self.set_dt()
+        return e_wall
 
     # --- a-h --------------------------------------------------------------------------------
     def prepare(self):
@@ -288,7 +293,9 @@ class Driver:
                 else:
                     i.phys.normalAdhesion, i.phys.shearAdhesion = p["sigma_n"] * a, p["sigma_s"] * a
             surface += da
-            self.update_moduli()
+            e_m = self.update_moduli()
+            if p["servo_scaling"] == "modulus":
+                self.kp = p["servo_kp"] * c["young_cemented"] / e_m
             self.equilibrate("dissolution %d" % (k + 1), min_checks=int(p["min_checks"]),
                              cap=int(p["equilibrium_cap"]))
             k += 1

@@ -70,3 +70,38 @@ def test_a_wall_contact_keeps_the_modulus_it_was_made_with():
                                   w.ks_ratio[4])[0]
         assert made > 0 and kept == pytest.approx(made, rel=1e-12), model
         assert kept == pytest.approx(expected, rel=1e-12), model
+
+
+def test_modulus_scaled_servo_gain_follows_the_softening_sample():
+    """servo_scaling 'modulus' (issue 10): in the dissolution the top servo's gain is
+    kp = servo_kp E_cem / E_m, E_m the mean contact modulus the stiffness model gives after
+    each increment, so kp K (K ~ E_m, the top wall's stiffness) stays as it was at E_cem.
+    'fixed' keeps servo_kp. Checked on YADE's 60-grain 13MB sample after h (global model,
+    E_cem 1 GPa): as each increment's equilibrium starts, once bonds broke E_m < E_cem and kp
+    is servo_kp E_cem / E_m; the fixed gain does not move."""
+    import dataclasses
+
+    from demcore.protocol.dissolve import Dissolution
+    from demcore.protocol.params import CaseParams
+    from demcore.yade import load_fixture, oedometer_from_yade
+    from validation.test_yade_sample import STATE
+
+    meta, _ = load_fixture(STATE)
+    for scaling in ("fixed", "modulus"):
+        params = dataclasses.replace(CaseParams.from_attrs(meta["params"]),
+                                     servo_scaling=scaling)
+        oedo, _ = oedometer_from_yade(STATE, params)
+        seen, equilibrate = [], oedo.equilibrate
+
+        def watched(*args, **kwargs):
+            seen.append((oedo.sim.kp, oedo.moduli()[2]))
+            return equilibrate(*args, **kwargs)
+
+        oedo.equilibrate = watched
+        diss = Dissolution.start(oedo)
+        for _ in range(3):
+            diss.increment(oedo)
+        assert seen[-1][1] < 0.99 * params.young_cemented  # bonds broke: the sample softened
+        for kp, e_m in seen:
+            ratio = params.young_cemented / e_m if scaling == "modulus" else 1.0
+            assert kp == pytest.approx(params.servo_kp * ratio, rel=1e-12)

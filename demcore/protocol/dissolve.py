@@ -5,6 +5,7 @@ Per increment::
     dA = dA_schedule(xi)                     # 0.02 e^m_log um^2, 0.05 once 95 % are broken
     A_b -= dA for every intact bond;  A_b <= 0 -> broken (chemical), A_b = 0
     moduli from the stiffness model          # Oedometer.update_moduli
+    servo gain kp = servo_kp E_cem / E_m     # servo_scaling 'modulus' only
     DEM to equilibrium, >= min_checks checks # top servo on, lateral wall fixed
     snapshot of the trackers                 # trackers.snapshot
 
@@ -68,6 +69,8 @@ class Dissolution:
             sim.break_bonds(gone, BROKEN_CHEMICAL)
         self.dissolved_surface += da
         oedo.update_moduli()
+        if p.servo_scaling == "modulus":
+            sim.kp = p.servo_kp * p.young_cemented / oedo.moduli()[2]
         oedo.equilibrate(f"dissolution {self.increments + 1}", min_checks=p.min_checks,
                          cap=p.equilibrium_cap, progress=progress)
         self.increments += 1

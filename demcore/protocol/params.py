@@ -41,6 +41,7 @@ CEMENTATIONS = MappingProxyType({
 MODELS = ("global", "local", "constant")
 SHEAR_FORMS = ("incremental", "total")
 WALL_APPROACHES = ("close_in", "place")
+SERVO_SCALINGS = ("fixed", "modulus")
 PRESETS = MappingProxyType({
     "paper": MappingProxyType({}),
     # the authors' public script (MODEL.md §5, end): its tolerances and dA, the top and
@@ -99,14 +100,15 @@ class _Range:
         return bounds + (f" ({self.why})" if self.why else "")
 
 
-def _param(units, check, kind=float, default=dataclasses.MISSING, acts="a"):
+def _param(units, check, kind=float, default=dataclasses.MISSING, acts="a", **older):
     """A dataclass field with its units, allowed values and type (read by the validation),
     and ``acts``, the first step of the procedure it acts in (:data:`STEPS`); a field whose
-    default is None is optional."""
+    default is None is optional. ``older=VALUE``: the field was added later, and files
+    written before it (results, samples, YADE states) meant VALUE."""
     if acts not in STEPS:
         raise ValueError(f"acts = {acts!r}: expected one of {STEPS}")
     meta = {"units": units, "check": check, "kind": kind, "optional": default is None,
-            "acts": acts}
+            "acts": acts, **older}
     return field(default=default, metadata=meta)
 
 
@@ -164,7 +166,12 @@ class CaseParams:
     whatever the test says (0: none; the authors' script: 30).
     Walls: ``wall_approach`` 'close_in' (MODEL.md §5: a servo wall travels from the box edge)
     or 'place' (the authors' script: while it feels no force it is placed on the packing).
-    Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt.
+    Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt;
+    ``servo_scaling`` 'fixed' (kp = servo_kp throughout: the paper, YADE's scripts) or
+    'modulus' (in the dissolution kp = servo_kp E_cem / E_m, E_m the mean contact modulus of
+    the stiffness model: the top wall's stiffness K scales with E_m for a linear contact law
+    and a given fabric, so the servo's relaxation per step kp K stays what it was at E_cem
+    while the bonds dissolve and the sample softens, up to 12.5x for 13MB).
     Dissolution (§6): ``dA_early``, ``dA_late`` [-] dA over e^{m_log} um^2 before and after
     ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
     """
@@ -212,6 +219,8 @@ class CaseParams:
     equilibrium_cap: int = _param("", _Range(0, 10**6), int, 0, acts="dissolution")
     wall_approach: str = _param("", WALL_APPROACHES, str, "close_in")
     servo_kp: float = _param("m/N", _SMALL, default=1e-9)
+    servo_scaling: str = _param("", SERVO_SCALINGS, str, "fixed", acts="dissolution",
+                                older="fixed")
     vmax_top: float = _param("", _SMALL, default=5e-5)
     vmax_lateral: float = _param("", _SMALL, default=2e-5)
     dA_early: float = _param("", _Range(0.0, 100.0, True), default=0.02, acts="dissolution")
@@ -331,8 +340,12 @@ class CaseParams:
 
     @classmethod
     def from_attrs(cls, attrs):
-        """Inverse of :meth:`to_attrs`; keys that are not parameters are ignored."""
-        names = [f.name for f in dataclasses.fields(cls)]
+        """Inverse of :meth:`to_attrs`; keys that are not parameters are ignored, and a
+        parameter added after the file was written takes the value such files meant."""
+        fields = dataclasses.fields(cls)
+        names = [f.name for f in fields]
+        attrs = {**{f.name: f.metadata["older"] for f in fields if "older" in f.metadata},
+                 **attrs}
         missing = [name for name in names if name not in attrs]
         if missing:
             raise ParameterError(f"attributes lack the parameters {missing}")
