@@ -1,7 +1,7 @@
 # -*- coding: utf-8 -*-
 """debond's procedure in YADE (MODEL.md §5-§6), a reference engine.  Run INSIDE yade:
 
-    yade -n -x -j1 benchmarks/yade_driver.py CASE.json OUTDIR
+    yade -n -x -j1 benchmarks/yade_driver.py CASE.json OUTDIR [--trace=1,10,100,1000]
 
 ``CASE.json`` is a debond case, every parameter resolved (``demcore.yade.case_json``, or
 ``benchmarks/yade_compare.py``, which writes it and runs this): the same procedure, presets and
@@ -273,7 +273,11 @@ class Driver:
         return areas * U
 
     # --- dissolution (MODEL.md §6) ----------------------------------------------------------
-    def dissolve(self):
+    def dissolve(self, trace=()):
+        """The dissolution loop; with ``trace`` (step counts), only its first increment's dA
+        and moduli, then the state after each of those steps of its equilibrium
+        (``trace_NNNNNN.npz``), for a step-for-step comparison with debond
+        (``benchmarks/yade_trace.py``)."""
         p, c = self.p, self.c
         n0 = self.n_bond()
         broken0 = self.n_bond_f - n0
@@ -296,6 +300,12 @@ class Driver:
             e_m = self.update_moduli()
             if p["servo_scaling"] == "modulus":
                 self.kp = p["servo_kp"] * c["young_cemented"] / e_m
+            if trace:
+                start = O.iter
+                for n in sorted(trace):
+                    O.run(start + n - O.iter, True)
+                    save_state(os.path.join(self.out, "trace_%06d.npz" % n), self.meta())
+                return
             self.equilibrate("dissolution %d" % (k + 1), min_checks=int(p["min_checks"]),
                              cap=int(p["equilibrium_cap"]))
             k += 1
@@ -367,12 +377,17 @@ def save_state(path, meta):
 
 def main():
     global driver  # the PyRunners call driver.servo() and driver.update_moduli()
-    case_file, out_dir = sys.argv[1], sys.argv[2]
+    args = [a for a in sys.argv[1:] if not a.startswith("--trace=")]
+    trace = [int(n) for a in sys.argv[1:] if a.startswith("--trace=")
+             for n in a.split("=", 1)[1].split(",")]
+    case_file, out_dir = args
     os.makedirs(out_dir, exist_ok=True)
     driver = Driver(load_case(case_file), out_dir)
     driver.prepare()
     save_state(os.path.join(out_dir, "after_h.npz"), driver.meta())
-    driver.dissolve()
+    driver.dissolve(trace)
+    if trace:
+        return
     open(os.path.join(out_dir, "done"), "w").write("complete\n")
     print("yade_driver: done %s" % out_dir)
 

@@ -85,7 +85,7 @@ BAD = {
     "damping": [-0.1, 1.0], "p_cementation_ratio": [0.0, 1.5], "dt_factor": [0.0, 1.2, -0.6],
     "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
-    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "servo_kp": [0.0], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
+    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "servo_kp": [0.0], "servo_scaling": ["stiffness", 1], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
 }
 BAD_CASES = [(name, value) for name, values in BAD.items() for value in values]
@@ -216,4 +216,15 @@ def test_from_attrs_names_missing_parameters():
     attrs = case().to_attrs()
     del attrs["sigma_n"]
     with pytest.raises(ParameterError, match="sigma_n"):
+        CaseParams.from_attrs(attrs)
+
+
+def test_a_file_older_than_a_parameter_reads_with_the_value_it_meant():
+    """Files written before servo_scaling existed (results, samples, YADE states) meant a
+    fixed servo gain: from_attrs fills that in; any other missing parameter is refused."""
+    attrs = make_case("13MB", 1e6, 0.7, preset="fast", servo_scaling="modulus").to_attrs()
+    del attrs["servo_scaling"]
+    assert CaseParams.from_attrs(attrs).servo_scaling == "fixed"
+    del attrs["servo_kp"]
+    with pytest.raises(ParameterError, match=r"lack the parameters \['servo_kp'\]"):
         CaseParams.from_attrs(attrs)

@@ -115,6 +115,50 @@ def crosscheck(path, steps=None, kick=tolerances.KICK, plant=None):
     return out
 
 
+def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=None):
+    """{step: (differences from YADE, the chaos floor)} through the first dissolution
+    increment: debond starts from YADE's state after h (``after_h``, benchmarks/yade_driver.py),
+    applies that increment's dA and moduli (``Dissolution.shrink``) and advances as its
+    equilibrium does (``Oedometer.advance``: servo, stiffness updates); ``trace`` holds YADE's
+    states after each recorded step count of the same increment (``yade_driver.py --trace``).
+    Besides :func:`compare`'s quantities, ``top_wall`` (position over the mean radius) and
+    ``top_force`` (relative) of the servo-driven top wall. ``plant(oedo, nsteps)`` advances
+    the main run instead (a planted procedure change)."""
+    from demcore.engine.state import TOP
+    from demcore.protocol.dissolve import Dissolution
+    from demcore.yade import oedometer_from_yade
+
+    def start(dx):
+        oedo, _ = oedometer_from_yade(after_h, params)
+        oedo.sim.grains.pos[0, 0] += dx * oedo.sim.grains.radius[0]
+        Dissolution.start(oedo).shrink(oedo)
+        return oedo
+
+    def walls(sim, z, f, r_mean):
+        return dict(top_wall=abs(sim.walls.coord[TOP] - z) / r_mean,
+                    top_force=abs(sim.walls.force[TOP, 2] - f) / abs(f))
+
+    _, states = load_fixture(trace)
+    main, shadow, base = start(0.0), start(kick), start(0.0) if plant else None
+    step0 = main.sim.step
+    out = {}
+    for n in sorted(states):
+        rec = states[n]
+        for oedo in (main, shadow, base):
+            if oedo is not None:
+                left = step0 + n - oedo.sim.step
+                plant(oedo, left) if plant and oedo is main else oedo.advance(left)
+        ref = base or main
+        r_mean = float(np.mean(rec["radius"][N_WALLS:]))
+        diffs = {**compare(main.sim, rec),
+                 **walls(main.sim, rec["pos"][TOP][2], rec["force"][TOP][2], r_mean)}
+        chaos = {**compare(ref.sim, record_of(shadow.sim, rec["radius"])),
+                 **walls(ref.sim, shadow.sim.walls.coord[TOP], shadow.sim.walls.force[TOP, 2],
+                         r_mean)}
+        out[n] = diffs, chaos
+    return out
+
+
 def beyond(result):
     """[(step, quantity, difference, tolerance)] of the differences beyond tolerance."""
     return [(s, q, v, tol) for s, (diffs, chaos) in result.items() for q, v in diffs.items()

@@ -36,12 +36,14 @@ from demcore.engine.walls import servo
 
 
 class Status(enum.IntEnum):
-    """Why the step kernel returned: all steps done, a neighbour rebuild is due, or a grain's
-    position is not finite."""
+    """Why the step kernel returned: all steps done, a neighbour rebuild is due, a grain's
+    position is not finite, or a step paused between its forces and its motion (the
+    ``every``/``hook`` of :meth:`Simulation.run`)."""
 
     DONE = 0
     REBUILD = 1
     NONFINITE = 2
+    PAUSED = 3
 
 
 class Scratch(NamedTuple):
@@ -67,7 +69,10 @@ class Features(NamedTuple):
 
 @functools.lru_cache(maxsize=None)
 def make_stepper(features: Features):
-    """Step kernel ``run(nsteps, step0, ...) -> (steps done, status)`` for these features."""
+    """Step kernel ``run(nsteps, step0, ..., every, resume) -> (steps done, status)`` for these
+    features. A step whose number is a multiple of ``every`` (> 0) returns PAUSED after its
+    forces and servo, before its motion, with that step not counted; the call with ``resume``
+    then begins with the motion of that step."""
     MOMENTS, BONDS, GRAVITY, DAMPING, SERVO = (bool(f) for f in features)
 
     # Not cached on disk: a cached caller of cached parallel kernels can crash when loaded
@@ -75,19 +80,22 @@ def make_stepper(features: Features):
     # Compiling this small loop costs about a second; the kernels it calls stay cached.
     @njit(cache=False)
     def run(nsteps, step0, dt, m, gravity, damping, kp, max_move, g, pos_ref, p, b, w, c,
-            scratch, counts):
+            scratch, counts, every, resume):
         for s in range(nsteps):
             step = step0 + s
-            sphere_wall_forces(dt, m, g, w, c, scratch.f_wall)
-            made, tens, shear, erased = sphere_sphere_forces(step, dt, m, g, p, b, scratch,
-                                                             MOMENTS, BONDS)
-            counts[0] += made
-            counts[1] += tens
-            counts[2] += shear
-            counts[3] += erased
-            accumulate(p, scratch, g, w.force)
-            if SERVO:
-                servo(w, kp, dt, g)
+            if not (resume and s == 0):
+                sphere_wall_forces(dt, m, g, w, c, scratch.f_wall)
+                made, tens, shear, erased = sphere_sphere_forces(step, dt, m, g, p, b,
+                                                                 scratch, MOMENTS, BONDS)
+                counts[0] += made
+                counts[1] += tens
+                counts[2] += shear
+                counts[3] += erased
+                accumulate(p, scratch, g, w.force)
+                if SERVO:
+                    servo(w, kp, dt, g)
+                if every > 0 and step % every == 0:
+                    return s, Status.PAUSED
             bad = newton(dt, gravity, damping, g, w, GRAVITY, DAMPING, MOMENTS)
             if bad > 0:
                 return s + 1, Status.NONFINITE
@@ -176,14 +184,21 @@ class Simulation:
                 f"stiffest contact ({where}; 2 sqrt(m*/k)); lower the time-step factor")
         return crit
 
-    def run(self, nsteps: int):
+    def run(self, nsteps: int, every: int = 0, hook=None):
         """Advance ``nsteps`` steps; raises InstabilityError on a non-finite state or when the
         time step is above the critical step of the contacts present (checked before the run
-        and each time the kernel returns: at the end, or at a neighbour rebuild)."""
+        and each time the kernel returns: at the end, or at a neighbour rebuild).
+
+        ``hook()`` (with ``every`` > 0) runs inside each step whose number is a multiple of
+        ``every``, after its forces (and the bonds they broke) and the servo, before the
+        motion: where a YADE PyRunner with ``iterPeriod=every`` placed before the
+        NewtonIntegrator runs. What it sets (contact stiffnesses, dt) acts from that step's
+        motion on."""
         self.check_timestep()
         stepper = make_stepper(self.features)
         numba.set_num_threads(self.threads)
-        done = 0
+        done, resume = 0, False
+        every = every if hook is not None else 0
         while done < nsteps:
             if self._max_move() <= 0.0:
                 self._rebuild()
@@ -192,9 +207,12 @@ class Simulation:
                 nsteps - done, self.step, self.dt, self.material.view(), self.gravity,
                 self.damping, self.kp, self._max_move(), g.view(), self._pos_ref,
                 self.pairs.view(), self.bonds.view(), self.walls.view(),
-                self.wall_contacts.view(), self._scratch, self.counts)
+                self.wall_contacts.view(), self._scratch, self.counts, every, resume)
             done += k
             self.step += k
+            resume = status == Status.PAUSED
+            if resume:
+                hook()
             if status == Status.NONFINITE:
                 bad = np.flatnonzero(~np.all(np.isfinite(g.pos), axis=1))
                 f = np.linalg.norm(g.force[bad[0]])

@@ -55,9 +55,10 @@ class Dissolution:
     def done(self, oedo: Oedometer) -> bool:
         return oedo.sim.bonds.count(INTACT) == 0 or self.increments >= oedo.params.max_snapshots
 
-    def increment(self, oedo: Oedometer, progress=None) -> dict:
-        """One dissolution increment to equilibrium; returns its snapshot."""
-        t0 = time.perf_counter()
+    def shrink(self, oedo: Oedometer):
+        """The first half of an increment: every intact bond loses dA (broken, chemically,
+        at A_b <= 0), then the moduli of the stiffness model and, where asked, the servo
+        gain that follows them."""
         sim, p = oedo.sim, oedo.params
         b = sim.bonds
         xi = 1.0 - b.count(INTACT) / self.n_bond0 if self.n_bond0 else 1.0
@@ -71,6 +72,12 @@ class Dissolution:
         oedo.update_moduli()
         if p.servo_scaling == "modulus":
             sim.kp = p.servo_kp * p.young_cemented / oedo.moduli()[2]
+
+    def increment(self, oedo: Oedometer, progress=None) -> dict:
+        """One dissolution increment to equilibrium; returns its snapshot."""
+        t0 = time.perf_counter()
+        p = oedo.params
+        self.shrink(oedo)
         oedo.equilibrate(f"dissolution {self.increments + 1}", min_checks=p.min_checks,
                          cap=p.equilibrium_cap, progress=progress)
         self.increments += 1

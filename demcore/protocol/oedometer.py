@@ -195,14 +195,12 @@ class Oedometer:
         return rec
 
     def advance(self, nsteps: int):
-        """Run nsteps, refreshing the moduli every ``stiffness_interval`` steps once cemented."""
+        """Run nsteps; once cemented, the stiffness model is applied in every step whose
+        number is a multiple of ``stiffness_interval``, after its forces and before its motion
+        (as YADE's driver does with a PyRunner before the NewtonIntegrator: issue 14 found
+        that updating after the motion of the step before, the bonds a dissolution increment
+        breaks in its first step softened the sample 100 steps late, a gap of 1e-3 in k0)."""
         if not self.cemented or self.params.model == "constant":
             self.sim.run(nsteps)
-            return
-        every = self.params.stiffness_interval
-        done = 0
-        while done < nsteps:
-            k = min(every, nsteps - done)
-            self.sim.run(k)
-            self.update_moduli()
-            done += k
+        else:
+            self.sim.run(nsteps, every=self.params.stiffness_interval, hook=self.update_moduli)
