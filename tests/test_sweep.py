@@ -70,7 +70,7 @@ def test_study_files_parse():
     assert quick.name == "quick" and len(quick.cases) == 8 and quick.threads == 1
     p = quick.cases[0].params
     assert (p.grains, p.damping, p.dA_early, p.dA_late, p.min_checks, p.servo_kp) == (
-        200, 0.2, 0.1, 0.2, 2, 1e-8)
+        200, 0.2, 0.1, 0.2, 1, 1e-8)
     assert {c.params.model for c in quick.cases} == {"global", "constant"}
     paper = load_study(STUDIES / "paper.toml")
     variants = {}

@@ -51,9 +51,12 @@ PRESETS = MappingProxyType({
                                 "dA_late": 0.1, "dA_switch": 0.90, "wall_approach": "place",
                                 "equilibrium_cap": 30, "min_checks": 1}),
     # benchmarks/time_vs_error.py: each value alone and all together stay within the
-    # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster
+    # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster;
+    # benchmarks/dissolution_knobs.py (3000 grains, 5 seeds): the servo gain following the
+    # modulus with one check per increment halves the dissolution's steps and moves the final
+    # k0 by -0.0003, 4-8 % of the seed sd (docs/time_vs_error.md)
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
-                              "dA_late": 0.2, "min_checks": 2}),
+                              "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus"}),
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
