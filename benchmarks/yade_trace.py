@@ -28,8 +28,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from demcore.protocol.params import make_case  # noqa: E402
-from demcore.yade import case_json  # noqa: E402
+from demcore.protocol.params import CaseParams, make_case  # noqa: E402
+from demcore.yade import case_json, grains_outside, load_fixture  # noqa: E402
 from validation.yade_crosscheck import dissolution_crosscheck  # noqa: E402
 
 QUANTITIES = ("pos", "vel", "normal_force", "shear_force", "moment", "top_wall", "top_force")
@@ -79,8 +79,14 @@ def main(argv=None):
                        preset=args.preset)
     out = Path(args.out)
     trace = run_yade(params, out, steps)
+    meta, states = load_fixture(out / "after_h.npz")
+    params = CaseParams.from_attrs(meta["params"])  # the case YADE ran (an older preset too)
+    leaked = grains_outside(states[max(states)])
+    if leaked:  # the codes can still be compared on it; the sample is not sound
+        print(f"note: {leaked} grains of YADE's sample lie outside the box")
     print("step | " + " | ".join(f"{q}: YADE / floor" for q in QUANTITIES))
-    for n, (yade, floor) in dissolution_crosscheck(out / "after_h.npz", trace, params).items():
+    result = dissolution_crosscheck(out / "after_h.npz", trace, params, leaked_ok=True)
+    for n, (yade, floor) in result.items():
         print(f"{n} | " + " | ".join(f"{yade[q]:.1e} / {floor[q]:.1e}" for q in QUANTITIES))
 
 

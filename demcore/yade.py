@@ -103,12 +103,32 @@ def simulation_from_state(meta: dict, st: dict) -> Simulation:
                       damping=meta["damping"], pairs=p, wall_contacts=wc, bonds=bonds)
 
 
-def check_yade_state(path, params):
+def grains_outside(state) -> int:
+    """Grains of a recorded state (``load_fixture``'s per-step dict; bodies 0-5 the walls
+    minX, maxX, minY, maxY, minZ, maxZ) whose centres lie beyond a wall: a packing with any
+    is not a sample in the oedometer (they leaked through a wall)."""
+    pos = state["pos"]
+    lo = np.array([pos[0][0], pos[2][1], pos[4][2]])
+    hi = np.array([pos[1][0], pos[3][1], pos[5][2]])
+    g = pos[N_WALLS:]
+    return int(np.count_nonzero(np.any((g < lo) | (g > hi), axis=1)))
+
+
+def _refuse_leaked(path, state):
+    n = grains_outside(state)
+    if n:
+        raise StateError(f"YADE state '{path}': {n} of {len(state['pos']) - N_WALLS} grains lie "
+                         "outside the box (their centres beyond a wall): the preparation let "
+                         "them through; this is not a sample in the oedometer")
+
+
+def check_yade_state(path, params, leaked_ok=False):
     """The meta of a YADE state after step h, refused (StateError naming the first
     difference) unless it says which case it is (``meta['params']``, as the driver writes it)
     and matches ``params`` in every parameter acting up to h but the stiffness model
     (:meth:`~demcore.protocol.params.CaseParams.first_difference`) and in its grain count.
-    Reads the meta and the radii only."""
+    Refuses a state with grains outside the box (:func:`grains_outside`) unless
+    ``leaked_ok`` (a comparison of the two codes on the same state holds on any state)."""
     from demcore.protocol.params import CaseParams
 
     try:
@@ -127,16 +147,19 @@ def check_yade_state(path, params):
     if bodies - N_WALLS != params.grains:
         raise StateError(f"YADE state '{path}' holds {bodies - N_WALLS} grains, the case "
                          f"{params.grains}")
+    if not leaked_ok:
+        _, states = load_fixture(path)
+        _refuse_leaked(path, states[max(states)])
     return meta
 
 
-def oedometer_from_yade(path, params):
+def oedometer_from_yade(path, params, leaked_ok=False):
     """(Oedometer, record) from a YADE state after step h (the last state in the file), for
     the dissolution of the case ``params`` (refused as :func:`check_yade_state` says);
     ``n_bond_f`` and ``a_ref`` come with it, the servo gain, skin and damping are the case's."""
     from demcore.protocol.oedometer import Oedometer
 
-    check_yade_state(path, params)
+    check_yade_state(path, params, leaked_ok)
     meta, states = load_fixture(path)
     last = states[max(states)]
     sim = simulation_from_state(meta, last)
@@ -183,7 +206,8 @@ def import_run(folder, out_dir) -> Path:
     if not snaps or not rows_file.exists():
         raise StateError(f"'{folder}' holds no snapshots of benchmarks/yade_driver.py")
     rows = {r["snapshot"]: r for r in map(json.loads, rows_file.read_text().splitlines())}
-    meta0, _ = load_fixture(snaps[0])
+    meta0, states0 = load_fixture(snaps[0])
+    _refuse_leaked(snaps[0], states0[min(states0)])
     params = CaseParams.from_attrs(meta0["params"])
     out = io.check_writable(out_dir)
     path = out / f"{case_name(params)}.yade.nc"

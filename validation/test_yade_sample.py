@@ -30,13 +30,16 @@ from demcore.protocol.params import CaseParams
 from demcore.yade import load_fixture, oedometer_from_yade
 
 DATA = Path(__file__).parent / "data"
+#: the recorded sample has 20 of its 60 grains outside the box (the driver's growth phase c
+#: never waited for the unbalanced force, issue 14): the two codes are compared on it as it
+#: is, which needs no sound sample, until it is recorded again from a fixed driver
 STATE = DATA / "yade_after_h_60.npz"
 
 
 def dissolve(kick=0.0, grain=7):
     meta, _ = load_fixture(STATE)
     params = CaseParams.from_attrs(meta["params"])
-    oedo, _ = oedometer_from_yade(STATE, params)
+    oedo, _ = oedometer_from_yade(STATE, params, leaked_ok=True)  # see the note at DATA
     oedo.sim.grains.pos[grain, 0] += kick * oedo.sim.grains.radius[grain]
     diss = Dissolution.start(oedo)
     k0 = [diss.snapshot(oedo)["k0"]]
@@ -71,3 +74,29 @@ def test_a_state_of_another_case_is_refused(tmp_path):
     other = make_case("2T", 1e6, 0.7, grains=60, preset="fast", dA_early=0.3, dA_late=0.6)
     with pytest.raises(StateError, match="cementation = '13MB' in the state, '2T' asked"):
         oedometer_from_yade(STATE, other)
+
+
+def test_a_state_with_grains_outside_the_box_is_refused(tmp_path):
+    """A YADE preparation can let grains through its zero-thickness walls (the driver did for
+    4 of 6 seeds at 500 grains: 108-135 grains outside after h, porosity 0.27-0.31 counted
+    in the box; and for the 60-grain record here). Such a state is not a sample in the
+    oedometer: --from-yade and import-yade refuse it, naming the count; with every grain
+    put back inside the walls it is accepted."""
+    from demcore.errors import StateError
+    from demcore.yade import check_yade_state, grains_outside
+
+    meta, states = load_fixture(STATE)
+    params = CaseParams.from_attrs(meta["params"])
+    assert grains_outside(states[0]) == 20  # the recorded sample leaked (see DATA)
+    with pytest.raises(StateError, match="20 of 60 grains lie outside the box"):
+        check_yade_state(STATE, params)
+    with np.load(STATE) as data:
+        arrays = {k: data[k] for k in data.files}
+    pos, r = arrays["s0_pos"], arrays["radius"]
+    lo = np.array([pos[0, 0], pos[2, 1], pos[4, 2]])
+    hi = np.array([pos[1, 0], pos[3, 1], pos[5, 2]])
+    pos[6:] = np.clip(pos[6:], lo + r[6:, None], hi - r[6:, None])  # every grain put back
+    whole = tmp_path / "whole.npz"
+    np.savez(whole, **arrays)
+    check_yade_state(whole, params)
+    assert grains_outside(load_fixture(whole)[1][0]) == 0

@@ -31,6 +31,10 @@ from validation.yade_crosscheck import dissolution_crosscheck
 
 DATA = Path(__file__).parent / "data"
 AFTER_H, TRACE = DATA / "yade_trace_60_after_h.npz", DATA / "yade_trace_60.npz"
+#: the recorded sample has 12 of its 60 grains outside the box (the driver's growth phase c
+#: never waited for the unbalanced force, issue 14); the two codes are compared on it as it
+#: is, which needs no sound sample, until it is recorded again from a fixed driver
+LEAKED = True
 QUANTITIES = ("pos", "vel", "normal_force", "shear_force", "moment", "top_wall", "top_force",
               "contacts_missing", "contacts_extra", "bond_mismatch")
 
@@ -57,7 +61,7 @@ def old_phase(oedo, nsteps):
 
 @pytest.fixture(scope="module")
 def traced():
-    return dissolution_crosscheck(AFTER_H, TRACE, params())
+    return dissolution_crosscheck(AFTER_H, TRACE, params(), leaked_ok=LEAKED)
 
 
 def test_first_increment_follows_yade_step_for_step(traced):
@@ -66,6 +70,7 @@ def test_first_increment_follows_yade_step_for_step(traced):
 
 
 def test_the_stiffness_update_after_the_motion_is_caught():
-    planted = dissolution_crosscheck(AFTER_H, TRACE, params(), plant=old_phase)
+    planted = dissolution_crosscheck(AFTER_H, TRACE, params(), plant=old_phase,
+                                     leaked_ok=LEAKED)
     caught = {(n, q) for n, q, _, _ in beyond(planted)}
     assert (1, "vel") in caught and (100, "pos") in caught, beyond(planted)

@@ -115,7 +115,8 @@ def crosscheck(path, steps=None, kick=tolerances.KICK, plant=None):
     return out
 
 
-def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=None):
+def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=None,
+                           leaked_ok=False):
     """{step: (differences from YADE, the chaos floor)} through the first dissolution
     increment: debond starts from YADE's state after h (``after_h``, benchmarks/yade_driver.py),
     applies that increment's dA and moduli (``Dissolution.shrink``) and advances as its
@@ -123,13 +124,14 @@ def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=N
     states after each recorded step count of the same increment (``yade_driver.py --trace``).
     Besides :func:`compare`'s quantities, ``top_wall`` (position over the mean radius) and
     ``top_force`` (relative) of the servo-driven top wall. ``plant(oedo, nsteps)`` advances
-    the main run instead (a planted procedure change)."""
+    the main run instead (a planted procedure change). ``leaked_ok``: compare on a state
+    with grains outside the box too (the codes' agreement does not need a sound sample)."""
     from demcore.engine.state import TOP
     from demcore.protocol.dissolve import Dissolution
     from demcore.yade import oedometer_from_yade
 
     def start(dx):
-        oedo, _ = oedometer_from_yade(after_h, params)
+        oedo, _ = oedometer_from_yade(after_h, params, leaked_ok)
         oedo.sim.grains.pos[0, 0] += dx * oedo.sim.grains.radius[0]
         Dissolution.start(oedo).shrink(oedo)
         return oedo
