@@ -218,6 +218,14 @@ class Driver:
         p, c = self.p, self.c
         self.build()
         t0, start, k = time.perf_counter(), O.iter, 1
+        # c: the collider's Verlet distance 0, so the bounds follow the growing radii every
+        # step. With YADE's default (-0.5 of the smallest radius) the bounds are made once and
+        # renewed only when a grain moves out of them: grains at rest that only grow keep the
+        # bounds of r/n_ic, no contact is ever found (unbalancedForce NaN, so every round
+        # grows), and at d the grains meet at full size, overlapping, and burst through the
+        # walls (108-135 of 500 grains outside the box after h in 4 of 6 seeds)
+        collider = O.engines[1]
+        collider.verletDist = 0.0
         while k < p["n_ic"]:  # c
             O.run(int(p["growth_interval"]), True)
             if not unbalancedForce() > p["growth_unbalanced"]:  # NaN (no contact) grows too
@@ -227,6 +235,7 @@ class Driver:
                 self.set_dt()
         self.record["phases"].append(dict(phase="c", steps=O.iter - start,
                                           wall_time=time.perf_counter() - t0))
+        collider.verletDist = -0.5  # YADE's default again, now that the radii are final
         self.newton.gravity = (0, 0, -p["gravity"])  # d
         self.set_servo(TOP, c["p_cementation"])
         self.record["phases"].append(self.equilibrate("d"))

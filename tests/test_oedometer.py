@@ -90,7 +90,7 @@ def test_modulus_scaled_servo_gain_follows_the_softening_sample():
     for scaling in ("fixed", "modulus"):
         params = dataclasses.replace(CaseParams.from_attrs(meta["params"]),
                                      servo_scaling=scaling)
-        oedo, _ = oedometer_from_yade(STATE, params, leaked_ok=True)  # a leaked record
+        oedo, _ = oedometer_from_yade(STATE, params)
         seen, equilibrate = [], oedo.equilibrate
 
         def watched(*args, **kwargs):

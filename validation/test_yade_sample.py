@@ -12,9 +12,11 @@ one grain kicked by +-1e-12 of its radius. A granular packing amplifies any diff
 order of a sum, a stiffness update 50 steps later) until it saturates at the floor, so two
 codes that agree can differ by up to it, and no better test exists on one sample. The final
 k0 and the RMS difference of the curve must lie within twice the floor (the brief's bar).
-Measured when recorded: final 0.3696 (debond) against 0.3670 (YADE), floor 0.0049; the
-increments 2-5 differ by ~1e-3 where the kicked runs differ by 1e-5, a systematic gap of
-the early curve left open in docs/yade_comparison.md. What this cannot see: a law change
+Measured when recorded (commit of the driver's growth fix; min_checks 2, a fixed servo
+gain: the case's own values, read from the state): final 0.3556 (debond) against 0.3573
+(YADE), floor 0.0016; RMS over the 15 snapshots 0.0010 against a floor of 0.0024; the first
+five snapshots agree to 2e-5 (the early-curve gap of the first record was the phase of the
+stiffness update, docs/yade_comparison.md). What this cannot see: a law change
 smaller than the chaos of 60 grains (ks 1 % or 5 % off moves the final k0 by 0.003 and 0.0003
 here, inside the floor); the state-for-state cross-check (test_yade_crosscheck.py) is the
 test of the laws, this one of the loop around them.
@@ -30,16 +32,13 @@ from demcore.protocol.params import CaseParams
 from demcore.yade import load_fixture, oedometer_from_yade
 
 DATA = Path(__file__).parent / "data"
-#: the recorded sample has 20 of its 60 grains outside the box (the driver's growth phase c
-#: never waited for the unbalanced force, issue 14): the two codes are compared on it as it
-#: is, which needs no sound sample, until it is recorded again from a fixed driver
 STATE = DATA / "yade_after_h_60.npz"
 
 
 def dissolve(kick=0.0, grain=7):
     meta, _ = load_fixture(STATE)
     params = CaseParams.from_attrs(meta["params"])
-    oedo, _ = oedometer_from_yade(STATE, params, leaked_ok=True)  # see the note at DATA
+    oedo, _ = oedometer_from_yade(STATE, params)
     oedo.sim.grains.pos[grain, 0] += kick * oedo.sim.grains.radius[grain]
     diss = Dissolution.start(oedo)
     k0 = [diss.snapshot(oedo)["k0"]]
@@ -78,25 +77,21 @@ def test_a_state_of_another_case_is_refused(tmp_path):
 
 def test_a_state_with_grains_outside_the_box_is_refused(tmp_path):
     """A YADE preparation can let grains through its zero-thickness walls (the driver did for
-    4 of 6 seeds at 500 grains: 108-135 grains outside after h, porosity 0.27-0.31 counted
-    in the box; and for the 60-grain record here). Such a state is not a sample in the
-    oedometer: --from-yade and import-yade refuse it, naming the count; with every grain
-    put back inside the walls it is accepted."""
+    4 of 6 seeds at 500 grains before its growth phase was fixed: 108-135 grains outside
+    after h, porosity 0.27-0.31 counted in the box). Such a state is not a sample in the
+    oedometer: --from-yade and import-yade refuse it, naming the count; the recorded sample
+    (every grain inside) is accepted."""
     from demcore.errors import StateError
     from demcore.yade import check_yade_state, grains_outside
 
     meta, states = load_fixture(STATE)
     params = CaseParams.from_attrs(meta["params"])
-    assert grains_outside(states[0]) == 20  # the recorded sample leaked (see DATA)
-    with pytest.raises(StateError, match="20 of 60 grains lie outside the box"):
-        check_yade_state(STATE, params)
+    assert grains_outside(states[0]) == 0
+    check_yade_state(STATE, params)  # the recorded sample is whole
     with np.load(STATE) as data:
         arrays = {k: data[k] for k in data.files}
-    pos, r = arrays["s0_pos"], arrays["radius"]
-    lo = np.array([pos[0, 0], pos[2, 1], pos[4, 2]])
-    hi = np.array([pos[1, 0], pos[3, 1], pos[5, 2]])
-    pos[6:] = np.clip(pos[6:], lo + r[6:, None], hi - r[6:, None])  # every grain put back
-    whole = tmp_path / "whole.npz"
-    np.savez(whole, **arrays)
-    check_yade_state(whole, params)
-    assert grains_outside(load_fixture(whole)[1][0]) == 0
+    arrays["s0_pos"][10, 2] = arrays["s0_pos"][5, 2] + 1e-4  # one grain above the top wall
+    leaked = tmp_path / "leaked.npz"
+    np.savez(leaked, **arrays)
+    with pytest.raises(StateError, match="1 of 60 grains lie outside the box"):
+        check_yade_state(leaked, params)
