@@ -6,19 +6,20 @@ sets every contact's moduli and the time step, the top servo holds P with the la
 fixed, and every ``stiffness_interval`` steps the model follows the bonds the loading broke.
 Expected values: YADE 2023.02a's own states through that increment
 (``validation/data/yade_trace_60.npz``: ``benchmarks/yade_driver.py --trace``, 13MB, 1 MPa,
-k0_init 0.7, 60 grains, seed 1, preset fast; after 1, 10, 100 and 1000 steps), started
-from its state after h (``yade_trace_60_after_h.npz``). Tolerance: the cross-check's
-(``validation.tolerances.yade``): round-off (1e-12), or ten times the chaos floor of the same
-step, a shadow run with one grain moved by 1e-13 of its radius. Measured when recorded:
-positions 1.1e-15 / 8.5e-15 / 1.1e-12 of R after 1 / 100 / 1000 steps (floor 8.9e-14,
-3.6e-14, 2.7e-12). The moment at step 1 is left out: YADE's record holds the moment computed
-with the stiffness before that step's update, the engine's table the one after.
+k0_init 0.7, 60 grains, seed 1, preset fast with min_checks 2 and a fixed servo gain; after 1,
+10, 100 and 1000 steps), started from its state after h (``yade_trace_60_after_h.npz``, every
+grain inside the box). Tolerance: the cross-check's (``validation.tolerances.yade``): round-off
+(1e-12), or ten times the chaos floor of the same step, a shadow run with the grain of most
+contacts moved by 1e-13 of its radius. Measured when recorded: positions 0 / 6.4e-15 /
+1.7e-12 of R after 1 / 100 / 1000 steps (floor 1.1e-13, 4.8e-14, 3.7e-9), velocities 1.7e-8
+against a floor of 6.0e-5 at 1000. The moment at step 1 is left out: YADE's record holds the
+moment computed with the stiffness before that step's update, the engine's table the one after.
 
 The planted change is the phase debond used until issue 14 found it: the stiffness model
 applied after the motion of every 100th step counted from the call, not inside the step
 (YADE's PyRunner sits before the NewtonIntegrator). The bonds the increment breaks in its
-first step then soften the sample 100 steps late; the positions differ by 1e-6 R after one
-step and 1e-4 R after 100, far beyond the floor.
+first step then soften the sample 100 steps late; on the first (leaked) record the positions
+differed by 1e-6 R after one step and 1e-4 R after 100, far beyond the floor.
 """
 from pathlib import Path
 
@@ -31,10 +32,6 @@ from validation.yade_crosscheck import dissolution_crosscheck
 
 DATA = Path(__file__).parent / "data"
 AFTER_H, TRACE = DATA / "yade_trace_60_after_h.npz", DATA / "yade_trace_60.npz"
-#: the recorded sample has 12 of its 60 grains outside the box (the driver's growth phase c
-#: never waited for the unbalanced force, issue 14); the two codes are compared on it as it
-#: is, which needs no sound sample, until it is recorded again from a fixed driver
-LEAKED = True
 QUANTITIES = ("pos", "vel", "normal_force", "shear_force", "moment", "top_wall", "top_force",
               "contacts_missing", "contacts_extra", "bond_mismatch")
 
@@ -61,7 +58,7 @@ def old_phase(oedo, nsteps):
 
 @pytest.fixture(scope="module")
 def traced():
-    return dissolution_crosscheck(AFTER_H, TRACE, params(), leaked_ok=LEAKED)
+    return dissolution_crosscheck(AFTER_H, TRACE, params())
 
 
 def test_first_increment_follows_yade_step_for_step(traced):
@@ -70,7 +67,6 @@ def test_first_increment_follows_yade_step_for_step(traced):
 
 
 def test_the_stiffness_update_after_the_motion_is_caught():
-    planted = dissolution_crosscheck(AFTER_H, TRACE, params(), plant=old_phase,
-                                     leaked_ok=LEAKED)
+    planted = dissolution_crosscheck(AFTER_H, TRACE, params(), plant=old_phase)
     caught = {(n, q) for n, q, _, _ in beyond(planted)}
     assert (1, "vel") in caught and (100, "pos") in caught, beyond(planted)

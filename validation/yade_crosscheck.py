@@ -122,7 +122,8 @@ def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=N
     applies that increment's dA and moduli (``Dissolution.shrink``) and advances as its
     equilibrium does (``Oedometer.advance``: servo, stiffness updates); ``trace`` holds YADE's
     states after each recorded step count of the same increment (``yade_driver.py --trace``).
-    Besides :func:`compare`'s quantities, ``top_wall`` (position over the mean radius) and
+    The chaos floor is a shadow run with the grain of most contacts moved by ``kick`` of its
+    radius. Besides :func:`compare`'s quantities, ``top_wall`` (position over the mean radius) and
     ``top_force`` (relative) of the servo-driven top wall. ``plant(oedo, nsteps)`` advances
     the main run instead (a planted procedure change). ``leaked_ok``: compare on a state
     with grains outside the box too (the codes' agreement does not need a sound sample)."""
@@ -132,7 +133,11 @@ def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=N
 
     def start(dx):
         oedo, _ = oedometer_from_yade(after_h, params, leaked_ok)
-        oedo.sim.grains.pos[0, 0] += dx * oedo.sim.grains.radius[0]
+        # the kick goes to the grain with the most contacts: a rattler would carry it nowhere
+        p = oedo.sim.pairs
+        on = p.active != 0
+        k = int(np.argmax(np.bincount(np.r_[p.i[on], p.j[on]], minlength=oedo.sim.grains.n)))
+        oedo.sim.grains.pos[k, 0] += dx * oedo.sim.grains.radius[k]
         Dissolution.start(oedo).shrink(oedo)
         return oedo
 
