@@ -57,23 +57,29 @@ def _env():
     return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+def run_driver(params, folder: Path, *options) -> None:
+    """``benchmarks/yade_driver.py`` on the case in ``folder`` (its ``case.json`` and
+    ``yade.log`` there), with the driver's ``options``."""
+    from demcore.yade import case_json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "case.json").write_text(json.dumps(case_json(params)))
+    with open(folder / "yade.log", "w") as log:
+        subprocess.run(["yade", "-n", "-x", "-j1", str(ROOT / "benchmarks/yade_driver.py"),
+                        str(folder / "case.json"), str(folder), *options], stdout=log,
+                       stderr=subprocess.STDOUT, check=True, env=_env())
+
+
 def run_yade(params, out: Path) -> Path:
     """YADE's run of the case (resumes nothing inside a run: a run without ``done`` starts
     again); returns the imported results file."""
-    from demcore.yade import case_json
-
     name = case_name(params)
     folder = out / "yade" / name
     target = out / "yade_nc" / f"{name}.yade.nc"
     if target.exists():
         return target
     if not (folder / "done").exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "case.json").write_text(json.dumps(case_json(params)))
-        with open(folder / "yade.log", "w") as log:
-            subprocess.run(["yade", "-n", "-x", "-j1", str(ROOT / "benchmarks/yade_driver.py"),
-                            str(folder / "case.json"), str(folder)], stdout=log,
-                           stderr=subprocess.STDOUT, check=True, env=_env())
+        run_driver(params, folder)
     subprocess.run([sys.executable, "-m", "demcore.cli", "import-yade", str(folder), "--out",
                     str(out / "yade_nc")], check=True, env=_env(), capture_output=True)
     return target

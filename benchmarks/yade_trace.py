@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -29,8 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from demcore.protocol.params import CaseParams, make_case  # noqa: E402
-from demcore.yade import case_json, grains_outside, load_fixture  # noqa: E402
+from demcore.yade import load_fixture  # noqa: E402
 from validation.yade_crosscheck import dissolution_crosscheck  # noqa: E402
+from yade_compare import run_driver  # noqa: E402  (this folder: benchmarks/)
 
 QUANTITIES = ("pos", "vel", "normal_force", "shear_force", "moment", "top_wall", "top_force")
 
@@ -42,14 +41,7 @@ def run_yade(params, out: Path, steps) -> Path:
     if target.exists():
         return target
     if not all((out / f"trace_{n:06d}.npz").exists() for n in steps):
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "case.json").write_text(json.dumps(case_json(params)))
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
-        with open(out / "yade.log", "w") as log:
-            subprocess.run(["yade", "-n", "-x", "-j1", str(ROOT / "benchmarks/yade_driver.py"),
-                            str(out / "case.json"), str(out),
-                            "--trace=" + ",".join(map(str, steps))],
-                           stdout=log, stderr=subprocess.STDOUT, check=True, env=env)
+        run_driver(params, out, "--trace=" + ",".join(map(str, steps)))
     merged = {}
     for n in steps:
         with np.load(out / f"trace_{n:06d}.npz") as one:
@@ -79,13 +71,9 @@ def main(argv=None):
                        preset=args.preset)
     out = Path(args.out)
     trace = run_yade(params, out, steps)
-    meta, states = load_fixture(out / "after_h.npz")
-    params = CaseParams.from_attrs(meta["params"])  # the case YADE ran (an older preset too)
-    leaked = grains_outside(states[max(states)])
-    if leaked:  # the codes can still be compared on it; the sample is not sound
-        print(f"note: {leaked} grains of YADE's sample lie outside the box")
+    params = CaseParams.from_attrs(load_fixture(out / "after_h.npz")[0]["params"])  # YADE's case
     print("step | " + " | ".join(f"{q}: YADE / floor" for q in QUANTITIES))
-    result = dissolution_crosscheck(out / "after_h.npz", trace, params, leaked_ok=True)
+    result = dissolution_crosscheck(out / "after_h.npz", trace, params)
     for n, (yade, floor) in result.items():
         print(f"{n} | " + " | ".join(f"{yade[q]:.1e} / {floor[q]:.1e}" for q in QUANTITIES))
 

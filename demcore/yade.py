@@ -122,18 +122,20 @@ def _refuse_leaked(path, state):
                          "them through; this is not a sample in the oedometer")
 
 
-def check_yade_state(path, params, leaked_ok=False):
+def check_yade_state(path, params):
     """The meta of a YADE state after step h, refused (StateError naming the first
     difference) unless it says which case it is (``meta['params']``, as the driver writes it)
     and matches ``params`` in every parameter acting up to h but the stiffness model
     (:meth:`~demcore.protocol.params.CaseParams.first_difference`) and in its grain count.
-    Refuses a state with grains outside the box (:func:`grains_outside`) unless
-    ``leaked_ok`` (a comparison of the two codes on the same state holds on any state)."""
+    Refuses a state with grains outside the box (:func:`grains_outside`). Reads the meta,
+    the radii and the last state's positions only."""
     from demcore.protocol.params import CaseParams
 
     try:
         with np.load(path) as data:
             meta, bodies = json.loads(str(data["meta"])), len(data["radius"])
+            last = max(int(k[1:-4]) for k in data.files if k[0] == "s" and k.endswith("_pos"))
+            pos = data[f"s{last}_pos"]
     except (OSError, ValueError, KeyError) as exc:
         raise StateError(f"cannot read YADE state '{path}': {exc}") from exc
     if "params" not in meta or "n_bond_f" not in meta:
@@ -147,19 +149,17 @@ def check_yade_state(path, params, leaked_ok=False):
     if bodies - N_WALLS != params.grains:
         raise StateError(f"YADE state '{path}' holds {bodies - N_WALLS} grains, the case "
                          f"{params.grains}")
-    if not leaked_ok:
-        _, states = load_fixture(path)
-        _refuse_leaked(path, states[max(states)])
+    _refuse_leaked(path, {"pos": pos})
     return meta
 
 
-def oedometer_from_yade(path, params, leaked_ok=False):
+def oedometer_from_yade(path, params):
     """(Oedometer, record) from a YADE state after step h (the last state in the file), for
     the dissolution of the case ``params`` (refused as :func:`check_yade_state` says);
     ``n_bond_f`` and ``a_ref`` come with it, the servo gain, skin and damping are the case's."""
     from demcore.protocol.oedometer import Oedometer
 
-    check_yade_state(path, params, leaked_ok)
+    check_yade_state(path, params)
     meta, states = load_fixture(path)
     last = states[max(states)]
     sim = simulation_from_state(meta, last)

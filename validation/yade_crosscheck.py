@@ -115,8 +115,7 @@ def crosscheck(path, steps=None, kick=tolerances.KICK, plant=None):
     return out
 
 
-def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=None,
-                           leaked_ok=False):
+def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=None):
     """{step: (differences from YADE, the chaos floor)} through the first dissolution
     increment: debond starts from YADE's state after h (``after_h``, benchmarks/yade_driver.py),
     applies that increment's dA and moduli (``Dissolution.shrink``) and advances as its
@@ -125,14 +124,13 @@ def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=N
     The chaos floor is a shadow run with the grain of most contacts moved by ``kick`` of its
     radius. Besides :func:`compare`'s quantities, ``top_wall`` (position over the mean radius) and
     ``top_force`` (relative) of the servo-driven top wall. ``plant(oedo, nsteps)`` advances
-    the main run instead (a planted procedure change). ``leaked_ok``: compare on a state
-    with grains outside the box too (the codes' agreement does not need a sound sample)."""
+    the main run instead (a planted procedure change)."""
     from demcore.engine.state import TOP
     from demcore.protocol.dissolve import Dissolution
     from demcore.yade import oedometer_from_yade
 
     def start(dx):
-        oedo, _ = oedometer_from_yade(after_h, params, leaked_ok)
+        oedo, _ = oedometer_from_yade(after_h, params)
         # the kick goes to the grain with the most contacts: a rattler would carry it nowhere
         p = oedo.sim.pairs
         on = p.active != 0

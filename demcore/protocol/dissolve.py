@@ -69,9 +69,9 @@ class Dissolution:
         if len(gone):
             sim.break_bonds(gone, BROKEN_CHEMICAL)
         self.dissolved_surface += da
-        oedo.update_moduli()
+        e_m = oedo.update_moduli()
         if p.servo_scaling == "modulus":
-            sim.kp = p.servo_kp * p.young_cemented / oedo.moduli()[2]
+            sim.kp = p.servo_kp * p.young_cemented / e_m
 
     def increment(self, oedo: Oedometer, progress=None) -> dict:
         """One dissolution increment to equilibrium; returns its snapshot."""

@@ -97,8 +97,9 @@ class Oedometer:
         on = sim.pairs.active != 0
         return e, e_u, float(e[on].mean()) if on.any() else e_u
 
-    def update_moduli(self):
-        """Apply the stiffness model to every contact and wall, then the time step."""
+    def update_moduli(self) -> float:
+        """Apply the stiffness model to every contact and wall, then the time step; returns
+        E_m [Pa], the mean contact modulus (``moduli()[2]``)."""
         sim, p = self.sim, self.params
         pairs_e, new_e, wall_e = self.moduli()
         sim.material.young = new_e
@@ -111,6 +112,7 @@ class Oedometer:
         on = sim.pairs.active != 0
         e_max = max(new_e, wall_e, float(pairs_e[on].max()) if on.any() else 0.0)
         self.set_timestep(e_max)
+        return wall_e
 
     def set_timestep(self, young: float):
         """dt = dt_factor min(R) / sqrt(E / rho) [s] (YADE's PWaveTimeStep) for the stiffest
