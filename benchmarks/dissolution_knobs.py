@@ -39,7 +39,7 @@ def dissolve(sample: Path, overrides: dict, kick: float) -> dict:
     _, meta = io.load_checkpoint(sample)
     params = dataclasses.replace(CaseParams.from_attrs(meta["params"]), **overrides)
     oedo, _ = load_state(sample, params)
-    oedo.sim.grains.pos[0, 0] += kick * oedo.sim.grains.radius[0]
+    oedo.sim.kick(kick)
     t0, s0 = time.perf_counter(), oedo.sim.step
     diss = Dissolution.start(oedo)
     snaps = [diss.snapshot(oedo)]

@@ -109,7 +109,7 @@ def same_sample(params, out: Path) -> None:
     curves = {}
     for label, kick in (("debond", 0.0), ("kick+", KICK), ("kick-", -KICK)):
         oedo, _ = oedometer_from_yade(state, params)
-        oedo.sim.grains.pos[0, 0] += kick * oedo.sim.grains.radius[0]
+        oedo.sim.kick(kick)
         diss = Dissolution.start(oedo)
         k0 = [diss.snapshot(oedo)["k0"]]
         while not diss.done(oedo):

@@ -93,13 +93,13 @@ def record_of(sim: Simulation, radius) -> dict:
 def crosscheck(path, steps=None, kick=tolerances.KICK, plant=None):
     """{step: (differences from YADE, the chaos floor)} after running the engine from the
     first recorded state. The floor is a shadow run from the same state with one grain moved
-    by ``kick`` of its radius, compared with the engine's run: what the packing makes of a
+    (that of most contacts) by ``kick`` of its radius, compared with the engine's run: what the packing makes of a
     difference that small by that step. ``plant(sim)`` edits the main run (a planted law
     change, to show the check catches one)."""
     meta, states = load_fixture(path)
     first = min(states)
     sim, shadow = (simulation_from_state(meta, states[first]) for _ in range(2))
-    shadow.grains.pos[0, 0] += kick * shadow.grains.radius[0]
+    shadow.kick(kick)
     # the floor is the unedited engine's: with a plant, a third run keeps it
     base = sim if plant is None else simulation_from_state(meta, states[first])
     if plant is not None:
@@ -131,11 +131,7 @@ def dissolution_crosscheck(after_h, trace, params, kick=tolerances.KICK, plant=N
 
     def start(dx):
         oedo, _ = oedometer_from_yade(after_h, params)
-        # the kick goes to the grain with the most contacts: a rattler would carry it nowhere
-        p = oedo.sim.pairs
-        on = p.active != 0
-        k = int(np.argmax(np.bincount(np.r_[p.i[on], p.j[on]], minlength=oedo.sim.grains.n)))
-        oedo.sim.grains.pos[k, 0] += dx * oedo.sim.grains.radius[k]
+        oedo.sim.kick(dx)
         Dissolution.start(oedo).shrink(oedo)
         return oedo
 

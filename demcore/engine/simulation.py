@@ -292,6 +292,16 @@ class Simulation:
         p.bond[:] = -1
         p.bond[pair_index] = np.arange(len(pair_index), dtype=np.int32)
 
+    def kick(self, fraction: float) -> int:
+        """Move the grain with the most contacts by ``fraction`` of its radius along x; returns
+        its index. The perturbation of a chaos-floor shadow run: the same state, one tiny
+        difference (a rattler, with no contact, would carry it nowhere)."""
+        p = self.pairs
+        on = p.active != 0
+        k = int(np.argmax(np.bincount(np.r_[p.i[on], p.j[on]], minlength=self.grains.n)))
+        self.grains.pos[k, 0] += fraction * self.grains.radius[k]
+        return k
+
     def break_bonds(self, bond_index, mode=BROKEN_CHEMICAL):
         """Break bonds by index (chemical dissolution by default): A_b = 0, no tension."""
         b, p = self.bonds, self.pairs
