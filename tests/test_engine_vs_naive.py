@@ -568,7 +568,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CACHE_SCRIPT = """
 import json
 import numpy as np
-from demcore.engine.contact import sphere_sphere_forces
+from demcore.engine.contact import pair_contacts
 from demcore.engine.simulation import Simulation
 from demcore.engine.state import Material
 from demcore.engine.state import Grains, Walls
@@ -585,7 +585,7 @@ sim.run(1)
 on = np.flatnonzero(sim.pairs.active)
 sim.make_bonds(on, rng.uniform(1e-10, 3e-10, len(on)))
 sim.run(30)
-stats = getattr(sphere_sphere_forces, "stats", None)  # None with NUMBA_DISABLE_JIT
+stats = getattr(pair_contacts, "stats", None)  # None with NUMBA_DISABLE_JIT
 p = sim.pairs
 print(json.dumps(dict(
     features=list(sim.features),
@@ -621,8 +621,9 @@ def cache_runs():
 
 
 def test_contact_kernel_is_loaded_from_the_disk_cache_in_a_new_process(cache_runs):
-    """The contact law kernel (``contact.sphere_sphere_forces``, the costliest to compile) is
-    cached on disk. A first process makes sure the entry exists (it compiles and saves it,
+    """The contact law kernel (``contact.pair_contacts``, the costliest to compile; the one
+    thread of this scene calls it directly, more threads through the parallel
+    ``sphere_sphere_forces``) is cached on disk. A first process makes sure the entry exists (it compiles and saves it,
     or loads it); a second process must load it from disk: its dispatcher reports a cache
     hit and no miss (no JIT compile). The small step loop that calls it is deliberately not
     cached (engine.make_stepper: a cached caller of cached parallel kernels can crash)."""
@@ -649,3 +650,33 @@ def test_cached_kernels_compute_what_the_current_sources_say(cache_runs):
         assert np.abs(a - b).max() <= 1e-12 * scale, (
             f"{name}: the cached kernels differ from the current sources; a stale numba "
             f"cache? (remove demcore/__pycache__)")
+
+
+# ------------------------------------------------------------------------ thread counts
+def test_one_thread_and_two_give_the_same_bits():
+    """One thread runs the serial kernels, which add each contact's force onto its grains as
+    they go (engine.make_stepper's ``serial``); more threads run the parallel ones, each
+    contact in its own slot, summed by ``motion.accumulate`` in the table's order. The two
+    must add the same numbers in the same order: bit for bit the same state. The scene is the
+    500-grain cemented YADE record (bonds, moments, wall contacts; 1700 pairs in four chunks)
+    with its top wall on a servo, 300 steps (neighbour rebuilds included)."""
+    from demcore.engine.state import TOP
+    from demcore.yade import load_fixture, simulation_from_state
+
+    meta, states = load_fixture(ROOT / "validation/data/cemented_500.npz")
+    runs = []
+    for threads in (1, 2):
+        sim = simulation_from_state(meta, states[min(states)])
+        sim.threads = threads
+        sim.walls.servo[TOP] = True
+        sim.walls.target[TOP] = 2.0 * abs(sim.walls.stress(TOP)) + 1e5
+        sim.walls.vmax[TOP] = 0.01 * np.mean(sim.grains.radius) / sim.dt
+        sim.run(300)
+        runs.append(sim)
+    one, two = runs
+    assert one.pairs.m > 1024 and one.features.bonds and one.features.moments
+    for name in ("pos", "vel", "angvel", "ori", "force", "torque"):
+        assert np.array_equal(getattr(one.grains, name), getattr(two.grains, name)), name
+    assert np.array_equal(one.walls.coord, two.walls.coord)
+    assert np.array_equal(one.walls.force, two.walls.force)
+    assert np.array_equal(one.pairs.fs, two.pairs.fs) and np.array_equal(one.counts, two.counts)

@@ -148,10 +148,12 @@ def _moments(th, n0, n1, n2, ktw, kr):
 
 
 @njit
-def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds):
+def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds, scatter):
     """One step of sphere-sphere pairs lo..hi-1: geometry, birth, law; writes each real
     contact's force and torques into ``out`` and returns the counts (created, broken in
-    tension, broken in shear, erased).
+    tension, broken in shear, erased). With ``scatter`` (one thread, the whole table) it
+    adds them onto the grains' force and torque instead, in the table's order: the sums of
+    ``motion.accumulate``, bit for bit, without the slots' round trip through memory.
 
     m: the material (:class:`~demcore.engine.state.Material` view); g, p, b: views of the
     grains, pairs and bonds; out: the scratch slots (``force``, ``torque1``, ``torque2``,
@@ -162,6 +164,7 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds):
     count per array and call (measured: twice the time of the whole step).
     """
     pos, vel, angvel, ori, radius = g.pos, g.vel, g.angvel, g.ori, g.radius
+    force, torque = g.force, g.torque
     pi, pj, active, normal, fs, kn, ks = p.i, p.j, p.active, p.normal, p.fs, p.kn, p.ks
     n_new = n_tension = n_shear = n_erased = 0
     for k in range(lo, hi):
@@ -226,9 +229,7 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds):
         fs[k, 0], fs[k, 1], fs[k, 2] = f0, f1, f2
         p.fn[k] = f_n
         p.un[k] = u
-        out.force[k, 0] = -f_n * n0 - f0
-        out.force[k, 1] = -f_n * n1 - f1
-        out.force[k, 2] = -f_n * n2 - f2
+        fx, fy, fz = -f_n * n0 - f0, -f_n * n1 - f1, -f_n * n2 - f2
         c = cross(n0, n1, n2, f0, f1, f2)
         arm1, arm2 = -(r1 - 0.5 * u), -(r2 - 0.5 * u)
         mx = my = mz = 0.0
@@ -238,12 +239,23 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds):
             tw, b0, b1, b2, mx, my, mz = _moments(th, n0, n1, n2, p.ktw[k], p.kr[k])
             p.twist[k] = tw
             p.bending[k, 0], p.bending[k, 1], p.bending[k, 2] = b0, b1, b2
-        out.torque1[k, 0] = arm1 * c[0] - mx
-        out.torque1[k, 1] = arm1 * c[1] - my
-        out.torque1[k, 2] = arm1 * c[2] - mz
-        out.torque2[k, 0] = arm2 * c[0] + mx
-        out.torque2[k, 1] = arm2 * c[1] + my
-        out.torque2[k, 2] = arm2 * c[2] + mz
+        t1 = arm1 * c[0] - mx, arm1 * c[1] - my, arm1 * c[2] - mz
+        t2 = arm2 * c[0] + mx, arm2 * c[1] + my, arm2 * c[2] + mz
+        if scatter:
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            for a in range(3):
+                torque[i, a] += t1[a]
+                torque[j, a] += t2[a]
+        else:
+            out.force[k, 0], out.force[k, 1], out.force[k, 2] = fx, fy, fz
+            for a in range(3):
+                out.torque1[k, a] = t1[a]
+                out.torque2[k, a] = t2[a]
     return n_new, n_tension, n_shear, n_erased
 
 
@@ -263,7 +275,7 @@ def sphere_sphere_forces(step, dt, m, g, p, b, out, moments, bonds):
     n_new = n_tension = n_shear = n_erased = 0
     for c in prange(nc):
         new, tension, shear, erased = pair_contacts(c * n // nc, (c + 1) * n // nc, step, dt,
-                                                    m, g, p, b, out, moments, bonds)
+                                                    m, g, p, b, out, moments, bonds, False)
         n_new += new
         n_tension += tension
         n_shear += shear
@@ -282,10 +294,13 @@ def _wall_birth(gi, wi, r, m, w, c):
 
 
 @njit
-def grains_walls(lo, hi, dt, m, g, w, c, f_wall):
+def grains_walls(lo, hi, dt, m, g, w, c, f_wall, scatter):
     """The six wall contacts of each grain lo..hi-1 (YADE ``Ig2_Box_Sphere_ScGeom6D``,
     zero-thickness walls): writes the force on each wall (f_wall[gi], (6, 3) [N]) and *sets*
-    the grain's force and torque to their wall part.
+    the grain's force and torque to their wall part. With ``scatter`` (one thread, every
+    grain) it adds the force on each wall onto ``w.force`` instead, in grain order: the sum
+    of ``motion.accumulate``, bit for bit (where a grain touches no wall it adds nothing;
+    accumulate adds its +0.0, which leaves a sum as it is).
 
     Body 1 is the wall, body 2 the grain; n = s e, e = e_(wi // 2), s = +-1, points from the
     wall plane to the grain centre, u_n = R - |x_axis - wall|. The stored shear force is
@@ -295,14 +310,15 @@ def grains_walls(lo, hi, dt, m, g, w, c, f_wall):
     contacts (their arrays taken out once, as in :func:`pair_contacts`).
     """
     pos, vel, angvel, radius, force, torque = g.pos, g.vel, g.angvel, g.radius, g.force, g.torque
-    coord, w_vel = w.coord, w.vel
+    coord, w_vel, w_force = w.coord, w.vel, w.force
     active, sign, fs, kn = c.active, c.sign, c.fs, c.kn
     for gi in range(lo, hi):
         r = radius[gi]
         fx = fy = fz = 0.0
         mx = my = mz = 0.0
         for wi in range(6):
-            f_wall[gi, wi, 0] = f_wall[gi, wi, 1] = f_wall[gi, wi, 2] = 0.0
+            if not scatter:
+                f_wall[gi, wi, 0] = f_wall[gi, wi, 1] = f_wall[gi, wi, 2] = 0.0
             axis = wi // 2
             gap = pos[gi, axis] - coord[wi]
             u = r - abs(gap)
@@ -346,7 +362,12 @@ def grains_walls(lo, hi, dt, m, g, w, c, f_wall):
             w0 = -f_n * s * e0 - f0
             w1 = -f_n * s * e1 - f1
             w2 = -f_n * s * e2 - f2
-            f_wall[gi, wi, 0], f_wall[gi, wi, 1], f_wall[gi, wi, 2] = w0, w1, w2
+            if scatter:
+                w_force[wi, 0] += w0
+                w_force[wi, 1] += w1
+                w_force[wi, 2] += w2
+            else:
+                f_wall[gi, wi, 0], f_wall[gi, wi, 1], f_wall[gi, wi, 2] = w0, w1, w2
             fx -= w0
             fy -= w1
             fz -= w2
@@ -365,4 +386,4 @@ def sphere_wall_forces(dt, m, g, w, c, f_wall):
     n = len(g.radius)
     nc = chunks(n)
     for k in prange(nc):
-        grains_walls(k * n // nc, (k + 1) * n // nc, dt, m, g, w, c, f_wall)
+        grains_walls(k * n // nc, (k + 1) * n // nc, dt, m, g, w, c, f_wall, False)

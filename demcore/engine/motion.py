@@ -92,10 +92,16 @@ def newton(dt, gravity, damping, g, w, use_gravity, damped, rotate):
     for k in prange(nc):
         bad += leapfrog(k * n // nc, (k + 1) * n // nc, dt, gravity, damping, g, use_gravity,
                         damped, rotate)
-    coord, vel = w.coord, w.vel  # not through the tuple in a parallel function (numba #7135, see contact.sphere_sphere_forces)
+    move_walls(dt, w)
+    return bad
+
+
+@njit
+def move_walls(dt, w):
+    """Walls move kinematically: coord += vel dt [m] (view w)."""
+    coord, vel = w.coord, w.vel
     for wi in range(6):
         coord[wi] += dt * vel[wi]
-    return bad
 
 
 def pwave_timestep(radius, mass, young) -> float:

@@ -24,11 +24,11 @@ import numba
 import numpy as np
 
 from demcore.engine import neighbours
-from demcore.engine.contact import (pair_stiffness, sphere_sphere_forces, sphere_wall_forces,
-                                    wall_stiffness)
+from demcore.engine.contact import (grains_walls, pair_contacts, pair_stiffness,
+                                    sphere_sphere_forces, sphere_wall_forces, wall_stiffness)
 from demcore.errors import InstabilityError, StateError
 from demcore.engine.jit import njit
-from demcore.engine.motion import accumulate, critical_timestep, newton
+from demcore.engine.motion import accumulate, critical_timestep, leapfrog, move_walls, newton
 from demcore.engine.neighbours import max_displacement
 from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Grains, Material, Pairs,
                                   WallContacts, Walls, from_arrays, to_arrays)
@@ -68,12 +68,18 @@ class Features(NamedTuple):
 
 
 @functools.lru_cache(maxsize=None)
-def make_stepper(features: Features):
+def make_stepper(features: Features, serial: bool = False):
     """Step kernel ``run(nsteps, step0, ..., every, resume) -> (steps done, status)`` for these
     features. A step whose number is a multiple of ``every`` (> 0) returns PAUSED after its
     forces and servo, before its motion, with that step not counted; the call with ``resume``
-    then begins with the motion of that step."""
+    then begins with the motion of that step.
+
+    ``serial`` (one thread): the contact kernels run over the whole tables and add their
+    forces onto the grains and walls as they go (``scatter``), in the order
+    ``motion.accumulate`` sums the slots of the parallel kernels: the same bits, without
+    the slots or a parallel launch."""
     MOMENTS, BONDS, GRAVITY, DAMPING, SERVO = (bool(f) for f in features)
+    SERIAL = bool(serial)
 
     # Not cached on disk: a cached caller of cached parallel kernels can crash when loaded
     # in a later process (numba issues #8578, #10128; reproduced here with numba 0.68.1).
@@ -84,19 +90,30 @@ def make_stepper(features: Features):
         for s in range(nsteps):
             step = step0 + s
             if not (resume and s == 0):
-                sphere_wall_forces(dt, m, g, w, c, scratch.f_wall)
-                made, tens, shear, erased = sphere_sphere_forces(step, dt, m, g, p, b,
-                                                                 scratch, MOMENTS, BONDS)
+                if SERIAL:
+                    w.force[:, :] = 0.0
+                    grains_walls(0, len(g.radius), dt, m, g, w, c, scratch.f_wall, True)
+                    made, tens, shear, erased = pair_contacts(0, len(p.i), step, dt, m, g, p,
+                                                              b, scratch, MOMENTS, BONDS, True)
+                else:
+                    sphere_wall_forces(dt, m, g, w, c, scratch.f_wall)
+                    made, tens, shear, erased = sphere_sphere_forces(step, dt, m, g, p, b,
+                                                                     scratch, MOMENTS, BONDS)
+                    accumulate(p, scratch, g, w.force)
                 counts[0] += made
                 counts[1] += tens
                 counts[2] += shear
                 counts[3] += erased
-                accumulate(p, scratch, g, w.force)
                 if SERVO:
                     servo(w, kp, dt, g)
                 if every > 0 and step % every == 0:
                     return s, Status.PAUSED
-            bad = newton(dt, gravity, damping, g, w, GRAVITY, DAMPING, MOMENTS)
+            if SERIAL:
+                bad = leapfrog(0, len(g.mass), dt, gravity, damping, g, GRAVITY, DAMPING,
+                               MOMENTS)
+                move_walls(dt, w)
+            else:
+                bad = newton(dt, gravity, damping, g, w, GRAVITY, DAMPING, MOMENTS)
             if bad > 0:
                 return s + 1, Status.NONFINITE
             if max_displacement(g.pos, pos_ref) >= max_move:
@@ -195,7 +212,7 @@ class Simulation:
         NewtonIntegrator runs. What it sets (contact stiffnesses, dt) acts from that step's
         motion on."""
         self.check_timestep()
-        stepper = make_stepper(self.features)
+        stepper = make_stepper(self.features, serial=self.threads == 1)
         numba.set_num_threads(self.threads)
         done, resume = 0, False
         every = every if hook is not None else 0
