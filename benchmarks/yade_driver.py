@@ -13,8 +13,8 @@ Steps a-h, then the dissolution (global, local or constant stiffness model) with
 servo (v = sgn(dF) min(|kp dF|/dt, v_max)), equilibrium test (unbalanced force and servo
 error, every check_interval steps, min_checks in dissolution), dA schedule and servo_scaling
 (the gain in dissolution follows the mean contact modulus where asked). The switches
-of the authors' script (``demcore.protocol.params``: ``wall_approach``, ``equilibrium_cap``) are read
-from the case and act here as in debond.
+of the authors' script (``demcore.protocol.params``: ``wall_approach``, ``equilibrium_cap``,
+``area_sampling``) are read from the case and act here as in debond.
 
 Writes in OUTDIR (plain files; ``debond import-yade OUTDIR`` makes the netCDF):
 
@@ -271,9 +271,14 @@ class Driver:
         self.record["n_bond_after_h"] = self.n_bond()
 
     def bond_areas(self, n):
-        """debond's truncated lognormal (params.sample_bond_areas), same generator, same order."""
+        """debond's truncated lognormal or the script's grid (params.sample_bond_areas), same
+        generator, same order."""
         m, s = self.c["m_log"], self.c["s_log"]
         lo, hi = self.p["area_min"] / U, self.p["area_max"] / U
+        if self.p["area_sampling"] == "grid":
+            a = np.linspace(lo, hi, 20000)
+            pdf = np.exp(-(np.log(a) - m) ** 2 / (2 * s * s)) / (a * s * np.sqrt(2 * np.pi))
+            return self.rng.choice(a, size=n, p=pdf / pdf.sum()) * U
         areas = self.rng.lognormal(m, s, n)
         out = (areas < lo) | (areas > hi)
         while out.any():

@@ -52,7 +52,8 @@ def test_script_preset_changes_only_its_values():
     paper, script = case(), make_case("13MB", 1e6, 0.7, preset="script")
     changed = {f for f in FIELDS if getattr(paper, f) != getattr(script, f)}
     assert changed == {"preset", "tol_unbalanced", "tol_pressure", "dA_late", "dA_switch",
-                       "wall_approach", "equilibrium_cap", "min_checks"}
+                       "wall_approach", "equilibrium_cap", "min_checks", "area_sampling",
+                       "local_preparation"}
     assert (script.tol_unbalanced, script.tol_pressure) == (0.015, 0.005)
     assert (script.dA_late, script.dA_switch) == (0.1, 0.9)
     assert set(PRESETS) == {"paper", "script", "fast"}
@@ -87,7 +88,7 @@ BAD = {
     "damping": [-0.1, 1.0], "p_cementation_ratio": [0.0, 1.5], "dt_factor": [0.0, 1.2, -0.6],
     "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
-    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "servo_kp": [0.0], "servo_scaling": ["stiffness", 1], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
+    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "area_sampling": ["grids", 1], "local_preparation": ["cement", None], "servo_kp": [0.0], "servo_scaling": ["stiffness", 1], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
 }
 BAD_CASES = [(name, value) for name, values in BAD.items() for value in values]
@@ -191,6 +192,36 @@ def test_bond_areas_follow_the_truncated_lognormal(name):
     assert stats.kstest(np.log(areas / UM2), reference.cdf).pvalue > 1e-3
     again = p.sample_bond_areas(np.random.default_rng(3), 4000)
     np.testing.assert_array_equal(areas, again)
+
+
+@pytest.mark.parametrize("name", ["2T", "13MB"])
+def test_the_scripts_grid_of_bond_areas_follows_the_same_law(name):
+    """area_sampling 'grid' (the authors' script): each surface is one of 20 000 evenly spaced
+    values of [100, 40 000] um^2, drawn with the law's density there; the spacing (2 um^2) is
+    far below the law's width, so the draws follow the truncated lognormal (the same KS test
+    as above)."""
+    p = make_case(name, 1e6, 0.7, area_sampling="grid")
+    areas = p.sample_bond_areas(np.random.default_rng(4), 4000) / UM2
+    step = (40000 - 100) / 19999
+    k = (areas - 100) / step
+    np.testing.assert_allclose(k, np.round(k), atol=1e-6)
+    assert areas.min() >= 100 - 1e-9 and areas.max() <= 40000 + 1e-9
+    law = CEMENTATIONS[name]
+    lo, hi = ((np.log(b) - law.m_log) / law.s_log for b in (100, 40000))
+    reference = stats.truncnorm(lo, hi, loc=law.m_log, scale=law.s_log)
+    assert stats.kstest(np.log(areas), reference.cdf).pvalue > 1e-3
+
+
+def test_the_scripts_local_model_is_made_and_stays_at_the_untreated_modulus():
+    """local_preparation 'untreated' (the authors' script, MODEL.md §5 end): a local-model
+    sample is made at E_u and its softening is floored at E_u, so its E_cem is E_u; the other
+    models and the paper's reading keep the table's modulus."""
+    local = dict(model="local", local_preparation="untreated")
+    assert make_case("13MB", 1e5, 0.7, **local).young_cemented == 80e6
+    assert make_case("13MB", 1e5, 0.7, **local, young_override=5e8).young_cemented == 80e6
+    assert make_case("13MB", 1e5, 0.7, model="local").young_cemented == 1e9
+    assert make_case("13MB", 1e5, 0.7, local_preparation="untreated").young_cemented == 1e9
+    assert make_case("2T", 1e5, 0.7, preset="script", model="local").young_cemented == 80e6
 
 
 def test_untreated_has_no_bond_area():

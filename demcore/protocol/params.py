@@ -42,14 +42,20 @@ MODELS = ("global", "local", "constant")
 SHEAR_FORMS = ("incremental", "total")
 WALL_APPROACHES = ("close_in", "place")
 SERVO_SCALINGS = ("fixed", "modulus")
+AREA_SAMPLINGS = ("lognormal", "grid")
+LOCAL_PREPARATIONS = ("cemented", "untreated")
+AREA_GRID_POINTS = 20000
+"""Points of the authors' script's A_b grid: numpy.linspace(100, 40000, 20000) um^2."""
 PRESETS = MappingProxyType({
     "paper": MappingProxyType({}),
     # the authors' public script (MODEL.md §5, end): its tolerances and dA, the top and
-    # lateral walls placed on the packing while they feel no force, and a cap of 30 checks
-    # (not a minimum) on each equilibrium of the dissolution
+    # lateral walls placed on the packing while they feel no force, a cap of 30 checks
+    # (not a minimum) on each equilibrium of the dissolution, A_b drawn from its grid, the
+    # local model's samples made at E_u
     "script": MappingProxyType({"tol_unbalanced": 0.015, "tol_pressure": 0.005,
                                 "dA_late": 0.1, "dA_switch": 0.90, "wall_approach": "place",
-                                "equilibrium_cap": 30, "min_checks": 1}),
+                                "equilibrium_cap": 30, "min_checks": 1,
+                                "area_sampling": "grid", "local_preparation": "untreated"}),
     # benchmarks/time_vs_error.py: each value alone and all together stay within the
     # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster;
     # benchmarks/dissolution_knobs.py (3000 grains, 5 seeds): the servo gain following the
@@ -146,7 +152,13 @@ class CaseParams:
     ``ks_ratio`` [-] Ks/Kn (YADE's ``poisson``, MODEL's nu; not the packing's Poisson ratio);
     ``alpha_b``, ``alpha_t`` [-] bending and twisting stiffness factors; ``mu`` [-] friction
     coefficient tan(20 deg); ``sigma_n``, ``sigma_s`` [Pa] bond tensile and shear strengths;
-    ``area_min``, ``area_max`` [m^2] bounds of the A_b sampling (100 and 40000 um^2).
+    ``area_min``, ``area_max`` [m^2] bounds of the A_b sampling (100 and 40000 um^2);
+    ``area_sampling`` 'lognormal' (MODEL.md §5 f: the law truncated to the bounds) or 'grid'
+    (the authors' script: one of 20 000 evenly spaced surfaces of the bounds, weighted by the
+    law's density); ``local_preparation`` (local model only) 'cemented' (MODEL.md §5-§6:
+    grains at E_cem, then Em(A_b) per contact) or 'untreated' (the authors' script: grains
+    and walls made at E_u, and each increment lowers a contact's modulus by dA (E_cem -
+    E_u) / A_mean, floored at E_u: it stays at E_u; here E_cem = E_u for such a case).
 
     Grains, box, walls (§2): ``density`` [kg/m^3]; ``r_mean`` [m]; ``r_spread`` [-], radii
     uniform in [r_mean (1 - r_spread), r_mean (1 + r_spread)]; ``box_edge_3000`` [m] box edge
@@ -190,6 +202,7 @@ class CaseParams:
     p_c_override: float | None = _param("", _UNIT, default=None, acts="f")
     young_untreated: float = _param("Pa", _MODULUS, default=CEMENTATIONS["untreated"].young,
                                    acts="f")
+    local_preparation: str = _param("", LOCAL_PREPARATIONS, str, "cemented", older="cemented")
     ks_ratio: float = _param("", _UNIT, default=0.25)
     alpha_b: float = _param("", _FACTOR, default=0.5)
     alpha_t: float = _param("", _FACTOR, default=0.5)
@@ -198,6 +211,8 @@ class CaseParams:
     sigma_s: float = _param("Pa", _STRENGTH, default=6.6e6)
     area_min: float = _param("m^2", _AREA, default=100 * UM2, acts="f")
     area_max: float = _param("m^2", _AREA, default=40000 * UM2, acts="f")
+    area_sampling: str = _param("", AREA_SAMPLINGS, str, "lognormal", acts="f",
+                                older="lognormal")
     density: float = _param("kg/m^3", _Range(0.0, 1e5, True), default=2650.0)
     r_mean: float = _param("m", _Range(0.0, 1.0, True), default=100e-6)
     r_spread: float = _param("", _Range(0.0, 1.0, hi_open=True, why="r_min > 0"), default=0.25)
@@ -245,8 +260,11 @@ class CaseParams:
     def young_cemented(self):
         """Contact modulus E_cem [Pa] after cementation: the override, else the table (§5).
 
-        The untreated sample takes ``young_untreated`` (its table value by default).
+        The untreated sample takes ``young_untreated`` (its table value by default), and so
+        does a local-model case with ``local_preparation`` 'untreated' (the script's reading).
         """
+        if self.model == "local" and self.local_preparation == "untreated":
+            return self.young_untreated
         if self.young_override is not None:
             return self.young_override
         return self.young_untreated if self.cementation == "untreated" else self.law.young
@@ -299,12 +317,20 @@ class CaseParams:
                   \exp\left(-\frac{(\ln A - m_{log})^2}{2 s_{log}^2}\right),
                   \quad A \text{ in } \mu m^2,
 
-        truncated to [area_min, area_max] by redrawing the values outside. ``rng`` is a
-        numpy Generator; returns (n,) float64 [m^2], zeros when untreated (no bonds).
+        truncated to [area_min, area_max] by redrawing the values outside; with
+        ``area_sampling`` 'grid' (the authors' script) one of :data:`AREA_GRID_POINTS` evenly
+        spaced values of [area_min, area_max] with probability proportional to p(A) there.
+        ``rng`` is a numpy Generator; returns (n,) float64 [m^2], zeros when untreated (no
+        bonds).
         """
         if self.cementation == "untreated":
             return np.zeros(n)
         lo, hi = self.area_min / UM2, self.area_max / UM2
+        if self.area_sampling == "grid":
+            a = np.linspace(lo, hi, AREA_GRID_POINTS)
+            m, s = self.law.m_log, self.law.s_log
+            pdf = np.exp(-(np.log(a) - m) ** 2 / (2 * s * s)) / (a * s * np.sqrt(2 * np.pi))
+            return rng.choice(a, size=n, p=pdf / pdf.sum()) * UM2
         areas = rng.lognormal(self.law.m_log, self.law.s_log, n)
         outside = (areas < lo) | (areas > hi)
         while outside.any():
