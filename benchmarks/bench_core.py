@@ -3,6 +3,12 @@
     python benchmarks/bench_core.py [--fixture PATH] [--threads N] [--steps S]
     python benchmarks/bench_core.py --against REF [--rounds R]   # same-run A/B
 
+``--fixture`` is a recorded YADE state (default ``validation/data/cemented_3000.npz``, run by
+``Simulation.run``) or a prepared sample of debond (``*.sample.npz``, e.g. from
+``debond run --cementation 13MB --pressure 1e6 --k0 0.7 --grains 3000 --preset fast
+--prepare-only``), run by ``Oedometer.advance`` as the dissolution runs it: servo, stiffness
+model inside the step (no YADE scene for it: no ratio).
+
 
 Runs the engine on the fixture's first state (after a warm-up that compiles the kernels),
 on one thread and on N threads (default: all cores), and checks that both give the same
@@ -33,32 +39,55 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# the tree whose engine is measured: this one, or the A/B's other commit (_rate_in)
+sys.path.insert(0, os.environ.get("DEBOND_BENCH_TREE", str(ROOT)))
 
-from demcore.yade import load_fixture, simulation_from_state  # noqa: E402
+
+def scene(path):
+    """(Simulation, advance) of a benchmark scene: a recorded YADE state (the fixtures'
+    format), advanced by ``Simulation.run``, or a prepared sample of debond
+    (``*.sample.npz``, from ``debond run --prepare-only``), advanced by ``Oedometer.advance``
+    with its case's parameters (servo, stiffness updates inside the step: the dissolution's
+    own loop)."""
+    path = Path(path)
+    if path.name.endswith(".sample.npz"):
+        from demcore.experiment import load_state
+        from demcore.protocol.params import CaseParams
+        from demcore.results import io
+
+        params = CaseParams.from_attrs(io.load_checkpoint(path)[1]["params"])
+        oedo, _ = load_state(path, params)
+        return oedo.sim, oedo.advance
+    from demcore.yade import load_fixture, simulation_from_state
+
+    meta, states = load_fixture(path)
+    sim = simulation_from_state(meta, states[min(states)])
+    return sim, sim.run
 
 
 def engine_rate(path, threads, steps):
-    """(steps/s, final positions) of the engine on `threads` threads."""
-    meta, states = load_fixture(path)
-    sim = simulation_from_state(meta, states[min(states)])
+    """(steps/s, final positions, Simulation) of the engine on `threads` threads."""
+    sim, advance = scene(path)
     sim.threads = threads
-    sim.run(20)  # compile / warm up
+    advance(20)  # compile / warm up
     t = time.perf_counter()
-    sim.run(steps)
+    advance(steps)
     dt = time.perf_counter() - t
     return steps / dt, sim.grains.pos.copy(), sim
 
 
 def _rate_in(tree: Path, fixture: str, steps: int, out: Path) -> float:
-    """Steps/s on one thread of the engine of ``tree`` (a subprocess), positions saved to out."""
-    code = ("import sys, numpy as np; sys.path.insert(0, sys.argv[1]); "
-            "sys.path.insert(0, sys.argv[1] + '/benchmarks'); import bench_core as b; "
+    """Steps/s on one thread of the engine of ``tree`` (a subprocess that imports that tree's
+    demcore and this file's :func:`engine_rate`), positions saved to out."""
+    code = ("import sys, importlib.util, numpy as np; sys.path.insert(0, sys.argv[1]); "
+            "spec = importlib.util.spec_from_file_location('rate', sys.argv[5]); "
+            "b = importlib.util.module_from_spec(spec); sys.modules['rate'] = b; "
+            "spec.loader.exec_module(b); "
             "r, pos, _ = b.engine_rate(sys.argv[2], 1, int(sys.argv[3])); "
             "np.save(sys.argv[4], pos); print(r)")
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    res = subprocess.run([sys.executable, "-c", code, str(tree), fixture, str(steps), str(out)],
-                         env=env, capture_output=True, text=True, check=True)
+    env = dict(os.environ, PYTHONPATH=str(tree), DEBOND_BENCH_TREE=str(tree))
+    res = subprocess.run([sys.executable, "-c", code, str(tree), fixture, str(steps), str(out),
+                          __file__], env=env, capture_output=True, text=True, check=True)
     return float(res.stdout.split()[-1])
 
 
@@ -69,7 +98,7 @@ def against(ref: str, fixture: str, steps: int, rounds: int):
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), ref],
                        check=True, capture_output=True)
         try:
-            radius = np.load(fixture)["radius"].mean()
+            radius = scene(fixture)[0].grains.radius.mean()
             ratios, rates = [], []
             for r in range(rounds):
                 a = _rate_in(ROOT, fixture, steps, Path(tmp) / "a.npy")
