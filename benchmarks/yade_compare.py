@@ -19,8 +19,10 @@ prints, per case: (a) the final k0 of YADE and of debond from YADE's sample, the
 difference and the chaos floor beside it (the bar: within twice the floor); (b) over samples
 the mean and sd of each code's final k0, the difference of the means with its Welch 95 %
 interval (``reports.size.difference``) and the verdict of the brief's rule for a bar of 0.01
-(estimate inside, interval at most twice as wide). YADE costs 10-20 minutes per 500-grain
-case and core with ``fast``: 5 cases x 10 seeds is about 12 core-hours.
+(estimate inside, interval at most twice as wide); (c) the same difference paired by seed
+(``reports.size.paired``: the same seed draws the same grains in both codes). YADE costs
+5-20 minutes per 500-grain case and core with ``fast``: 5 cases x 10 seeds is 4-12
+core-hours.
 """
 from __future__ import annotations
 
@@ -147,7 +149,7 @@ def run(args):
 
 
 def _finals(folder: Path, pattern: str):
-    """{(cementation, k0_init, model): [final k0 of each seed]} of the results files."""
+    """{(cementation, k0_init, model): {seed: final k0}} of the results files."""
     import xarray as xr
 
     out = {}
@@ -157,12 +159,12 @@ def _finals(folder: Path, pattern: str):
                 continue
             k0 = ds["k0"].values
             key = (ds.attrs["cementation"], float(ds["k0_init"]), ds.attrs["model"])
-            out.setdefault(key, []).append(float(k0[np.isfinite(k0)][-1]))
+            out.setdefault(key, {})[int(ds["seed"])] = float(k0[np.isfinite(k0)][-1])
     return out
 
 
 def report(args):
-    from reports.size import difference, summary
+    from reports.size import difference, paired, summary
 
     out = Path(args.out)
     yade = _finals(out / "yade_nc", "*.yade.nc")
@@ -190,11 +192,24 @@ def report(args):
           "within the bar |")
     print("|---|---|---|---|---|---|")
     for key in sorted(set(yade) & set(ours)):
-        (ny, my, sy), (nd, md, sd) = summary(yade[key]), summary(ours[key])
-        diff, half = difference(ours[key], yade[key])
+        y, d = list(yade[key].values()), list(ours[key].values())
+        (ny, my, sy), (nd, md, sd) = summary(y), summary(d)
+        diff, half = difference(d, y)
         verdict = "yes" if abs(diff) <= BAR and half <= 2 * BAR else "no"
         print(f"| {key[0]} {key[2]} from {key[1]:g} | {ny}, {my:.4f}, {sy:.4f} | {nd}, "
               f"{md:.4f}, {sd:.4f} | {diff:+.4f} | {half:.4f} | {verdict} |")
+    print("\n(c) paired by seed (the same seed draws the same grains in both codes: a pair "
+          "differs by the code and by chaos; the same bar)\n")
+    print("| case | seeds | debond - YADE, mean | 95 % half-width | within the bar | "
+          "per seed |")
+    print("|---|---|---|---|---|---|")
+    for key in sorted(set(yade) & set(ours)):
+        n, diff, half = paired(ours[key], yade[key])
+        verdict = "yes" if abs(diff) <= BAR and half <= 2 * BAR else "no"
+        each = " ".join(f"{ours[key][s] - yade[key][s]:+.3f}"
+                        for s in sorted(set(ours[key]) & set(yade[key])))
+        print(f"| {key[0]} {key[2]} from {key[1]:g} | {n} | {diff:+.4f} | {half:.4f} | "
+              f"{verdict} | {each} |")
 
 
 def main(argv=None):

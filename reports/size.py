@@ -59,6 +59,19 @@ def difference(a, b):
     return ma - mb, float(stats.t.ppf(0.975, dof) * se)
 
 
+def paired(a: dict, b: dict):
+    """(n, mean of a[s] - b[s], its 95 % half-width) over the seeds s that both {seed: value}
+    have (Student's t, n - 1 degrees of freedom; nan half-width for one seed). The same seed
+    draws the same grains, so a pair differs by what is compared and by chaos, not by the
+    packing's draw: where the draw weighs on the value, this interval is the narrower."""
+    seeds = sorted(set(a) & set(b))
+    d = np.array([a[s] - b[s] for s in seeds], float)
+    if len(d) < 2:
+        return len(d), float(d.mean()) if len(d) else math.nan, math.nan
+    return len(d), float(d.mean()), float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1)
+                                          / math.sqrt(len(d)))
+
+
 def stands_for(diff, half):
     """The brief's rule: the estimate inside the bar +-TOLERANCE, its 95 % interval at most
     twice as wide as the bar."""
