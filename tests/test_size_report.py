@@ -62,3 +62,14 @@ def test_one_grain_count_gives_a_placeholder():
     plot = k0_size(runs_at(200, 0.3, 0.01))
     assert "no case to draw" in plot.figure.axes[0].texts[0].get_text()
     assert math.isnan(difference([0.3], [0.3, 0.31])[1])
+
+
+def test_paired_difference_over_the_seeds_both_sides_have():
+    """reports.size.paired: the mean of the per-seed differences over the common seeds and
+    its Student-t 95 % half-width (differences 1, 2, 3: mean 2, sd 1, t(0.975, 2) = 4.303,
+    half-width 4.303 / sqrt(3) = 2.484); a seed only one side has is left out."""
+    from reports.size import paired
+
+    n, diff, half = paired({1: 2.0, 2: 4.0, 3: 6.0, 9: 100.0}, {1: 1.0, 2: 2.0, 3: 3.0})
+    assert (n, diff) == (3, 2.0) and abs(half - 2.484) < 1e-3
+    assert paired({1: 1.0}, {1: 0.5})[:2] == (1, 0.5)
