@@ -2,7 +2,7 @@
 
     python benchmarks/yade_compare.py run OUT [--grains 500] [--seeds 10] [--jobs 2]
                                           [--cases 13MB:0.7:global,...]
-    python benchmarks/yade_compare.py report OUT            # markdown tables, OUT/k0_xi.png
+    python benchmarks/yade_compare.py report OUT [OUT2 ...]  # tables, OUT/k0_xi.png
 
 Needs YADE (``apt-get install yade``; never needed by the tests). For each case of
 :data:`CASES` and each seed, with the same case parameters and preset (``fast`` by default):
@@ -148,6 +148,43 @@ def run(args):
                 print(f"[{n}/{len(tasks)}] {futures[fut]} failed: {exc}", flush=True)
 
 
+def _curves(folders, pattern):
+    """{(cementation, k0_init, model): [(xi, k0) of each complete run]} of the folders."""
+    import xarray as xr
+
+    out = {}
+    for path in sorted(p for f in folders for p in f.glob(pattern)):
+        with xr.open_dataset(path) as ds:
+            if ds.attrs.get("status") != "complete":
+                continue
+            key = (ds.attrs["cementation"], float(ds["k0_init"]), ds.attrs["model"])
+            ok = np.isfinite(ds["k0"].values) & np.isfinite(ds["xi"].values)
+            out.setdefault(key, []).append((ds["xi"].values[ok], ds["k0"].values[ok]))
+    return out
+
+
+def figure(folders, target: Path) -> None:
+    """k0(xi) of every seed of both codes, one panel per case (YADE red, debond blue)."""
+    from matplotlib.figure import Figure
+
+    yade = _curves([f / "yade_nc" for f in folders], "*.yade.nc")
+    ours = _curves([f / "debond" for f in folders], "*.nc")
+    keys = sorted(set(yade) | set(ours))
+    if not keys:
+        return
+    fig = Figure(figsize=(4.2 * len(keys), 3.6), layout="constrained")
+    for ax, key in zip(np.atleast_1d(fig.subplots(1, len(keys))), keys):
+        for curves, colour, name in ((yade.get(key, []), "tab:red", "YADE"),
+                                     (ours.get(key, []), "tab:blue", "debond")):
+            for n, (xi, k0) in enumerate(curves):
+                ax.plot(xi, k0, color=colour, lw=0.8, alpha=0.6,
+                        label=f"{name} ({len(curves)} seeds)" if n == 0 else None)
+        ax.set(title=f"{key[0]}, {key[2]}, from {key[1]:g}", xlabel="xi [-]", ylabel="k0 [-]")
+        ax.legend(fontsize=8)
+    fig.savefig(target, dpi=120)
+    print(f"\nfigure: {target}")
+
+
 def _finals(folder: Path, pattern: str):
     """{(cementation, k0_init, model): {seed: final k0}} of the results files."""
     import xarray as xr
@@ -166,20 +203,24 @@ def _finals(folder: Path, pattern: str):
 def report(args):
     from reports.size import difference, paired, summary
 
-    out = Path(args.out)
-    yade = _finals(out / "yade_nc", "*.yade.nc")
-    ours = _finals(out / "debond", "*.nc")
-    print("(a) same sample: debond from YADE's state after h (first seed)\n")
+    import xarray as xr
+
+    outs = [Path(o) for o in args.out]
+    yade, ours = {}, {}
+    for out in outs:  # folders of other seeds of the same cases add their seeds
+        for into, found in ((yade, _finals(out / "yade_nc", "*.yade.nc")),
+                            (ours, _finals(out / "debond", "*.nc"))):
+            for key, by_seed in found.items():
+                into.setdefault(key, {}).update(by_seed)
+    print("(a) same sample: debond from YADE's state after h (first seed of each folder)\n")
     print("| case | YADE final k0 | debond final k0 | difference | chaos floor | within 2 floors |")
     print("|---|---|---|---|---|---|")
-    for path in sorted((out / "same").glob("*.json")):
+    for out, path in sorted((o, p) for o in outs for p in (o / "same").glob("*.json")):
         curves = json.loads(path.read_text())
         params_name = path.stem
         yade_nc = out / "yade_nc" / f"{params_name}.yade.nc"
         if not yade_nc.exists():
             continue
-        import xarray as xr
-
         with xr.open_dataset(yade_nc) as ds:
             y = float(ds["k0"].values[-1])
         d = curves["debond"][-1]
@@ -210,6 +251,7 @@ def report(args):
                         for s in sorted(set(ours[key]) & set(yade[key])))
         print(f"| {key[0]} {key[2]} from {key[1]:g} | {n} | {diff:+.4f} | {half:.4f} | "
               f"{verdict} | {each} |")
+    figure(outs, outs[0] / "k0_xi.png")
 
 
 def main(argv=None):
@@ -224,7 +266,7 @@ def main(argv=None):
     r.add_argument("--jobs", type=int, default=os.cpu_count())
     r.add_argument("--cases", help="CEM:K0:MODEL,... (default: the five of CASES)")
     p = sub.add_parser("report")
-    p.add_argument("out")
+    p.add_argument("out", nargs="+", help="the run's folder, and folders of more seeds")
     args = ap.parse_args(argv)
     return run(args) if args.command == "run" else report(args)
 
