@@ -77,11 +77,13 @@ def _oedo_meta(oedo: Oedometer) -> dict:
 
 
 def save_state(path, oedo: Oedometer, record: dict, **extra):
-    """Store the oedometer's full state, its preparation record, the case parameters and
-    ``extra`` metadata (JSON-serialisable) in one checkpoint file."""
+    """Store the oedometer's full state, its preparation record, the case parameters, the
+    code that wrote it (``io.code_identity``) and ``extra`` metadata (JSON-serialisable) in
+    one checkpoint file."""
     arrays, meta = oedo.sim.state()
     io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
-                                          params=oedo.params.to_attrs(), **extra))
+                                          params=oedo.params.to_attrs(),
+                                          code=io.code_identity(), **extra))
 
 
 def prepared(params: CaseParams, out: Path, *, until: str = "h", progress=None, tell=None):
@@ -136,6 +138,7 @@ def _store(out, stage, oedo, rng, record, tell):
 
 def _load_stage(path, params, stage):
     oedo, meta = load_state(path, params)
+    io.check_same_code(path, meta)
     if meta.get("stage_key") != json.loads(json.dumps(params.stage_key(stage), default=str)):
         raise StateError(f"stored stage '{path}' was prepared with other parameters than "
                          "its name says; delete it")
@@ -216,6 +219,7 @@ def _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_che
             return done
     if ckpt.exists() and nc.exists():
         oedo, meta = load_state(ckpt, params)
+        io.check_same_code(ckpt, meta)
         diss = Dissolution(**meta["dissolution"])
         writer = io.ResultWriter.resume(nc, params)
         if len(writer.snapshots) < meta["n_snapshots"]:

@@ -271,3 +271,43 @@ def test_vtk_series_is_xml_polydata_with_a_collection(tmp_path):
     pvd = write_collection(tmp_path / "case.pvd", [(0.25, path.name)])
     entry = ET.parse(pvd).getroot().find("Collection/DataSet")
     assert entry.get("file") == "case_0001.vtp" and float(entry.get("timestep")) == 0.25
+
+
+def _stored_stage(tmp_path, code):
+    """A stored stage 'h' of the 60-grain YADE sample's case, written by ``code``."""
+    import json as _json
+
+    from demcore.experiment import sample_file, save_state
+    from demcore.yade import load_fixture, oedometer_from_yade
+
+    state = Path(__file__).resolve().parents[1] / "validation/data/yade_after_h_60.npz"
+    params = CaseParams.from_attrs(load_fixture(state)[0]["params"])
+    oedo, record = oedometer_from_yade(state, params)
+    path = tmp_path / sample_file(params, "h")
+    save_state(path, oedo, {"phases": [], **record}, stage="h",
+               stage_key=_json.loads(_json.dumps(params.stage_key("h"), default=str)),
+               rng=np.random.default_rng(0).bit_generator.state)
+    arrays, meta = io.load_checkpoint(path)
+    if code is not None:
+        meta["code"] = code
+    else:
+        meta.pop("code")
+    io.save_checkpoint(path, arrays, meta)
+    return params, path
+
+
+@pytest.mark.parametrize("code", [{"source": "0" * 12, "commit": "abc"}, None],
+                         ids=["other code", "no code recorded"])
+def test_a_stored_state_of_other_code_is_not_continued(tmp_path, code):
+    """A long run records its code and refuses to resume under another: a stored preparation
+    stage (and a checkpoint, through the same check) written by other debond code, or by one
+    that did not record its code, is refused with both codes named; the same code goes on."""
+    from demcore.experiment import prepared
+
+    params, path = _stored_stage(tmp_path, code)
+    with pytest.raises(StateError, match="would mix two versions") as err:
+        prepared(params, tmp_path, until="h")
+    assert path.name in str(err.value) and io.code_identity()["source"] in str(err.value)
+    _stored_stage(tmp_path, io.code_identity())
+    oedo, _, stored = prepared(params, tmp_path, until="h")
+    assert stored == path and oedo.sim.grains.n == 60

@@ -10,10 +10,12 @@ import contextlib
 import dataclasses
 import datetime
 import difflib
+import functools
 import importlib.metadata
 import json
 import os
 import socket
+import subprocess
 import sys
 import tempfile
 import threading
@@ -141,13 +143,18 @@ class ResultWriter:
 
     @classmethod
     def for_case(cls, path, params, preparation=None):
-        """The writer of a case: every parameter, a few derived values and the preparation
-        record (keys prefixed ``prep_``) as attributes; the swept parameters as coordinates."""
+        """The writer of a case: every parameter, a few derived values, the preparation
+        record (keys prefixed ``prep_``) and the code that ran it (``code_source``,
+        ``code_commit``: :func:`code_identity`) as attributes; the swept parameters as
+        coordinates."""
         derived = {"young_cemented": params.young_cemented, "p_c": params.p_c,
                    "box_edge": params.box_edge, "p_cementation": params.p_cementation}
         prep = {f"prep_{key}": value for key, value in (preparation or {}).items()}
         coords = {name: getattr(params, name) for name in SCALAR_COORDS}
-        return cls(path, {**params.to_attrs(), **derived, **prep, "made_by": "debond"}, coords)
+        code = code_identity()
+        return cls(path, {**params.to_attrs(), **derived, **prep, "made_by": "debond",
+                          "code_source": code["source"],
+                          "code_commit": code["commit"] or "unknown"}, coords)
 
     @classmethod
     def resume(cls, path, params):
@@ -284,6 +291,44 @@ def check_writable(directory):
         raise OutputError(f"cannot write results in '{directory}': "
                           f"{exc.strerror or exc} ({exc.filename or directory})") from exc
     return directory
+
+
+@functools.lru_cache(maxsize=1)
+def code_identity() -> dict:
+    """The code that makes a result: ``source``, the digest of demcore's sources
+    (:func:`demcore.engine.jit.source_digest`), and ``commit``, the git commit of the tree
+    ('+dirty' with uncommitted changes; None outside a git checkout)."""
+    from demcore.engine.jit import PACKAGE, source_digest
+
+    return dict(source=source_digest(PACKAGE), commit=_git_commit())
+
+
+def _git_commit():
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", ".."],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
+
+
+def check_same_code(path, meta: dict):
+    """Refuse to continue from a stored state (a checkpoint, a stored preparation stage)
+    that other code wrote: the result would mix two versions (a long run records its code and
+    refuses to resume under another). ``meta``: the state's metadata, whose ``code`` is
+    :func:`code_identity` at the time it was written."""
+    made, here = meta.get("code") or {}, code_identity()
+    if made.get("source") == here["source"]:
+        return
+    who = (f"debond source {made['source']} (commit {made.get('commit')})" if made.get("source")
+           else "a debond that did not record its code (before 2026-12-17)")
+    raise StateError(
+        f"'{path}' was written by {who}; this is source {here['source']} (commit "
+        f"{here['commit']}). Continuing from it would mix two versions in one result: delete "
+        "it (with the case's results file) to run again here, or use another output folder")
 
 
 def debond_version():

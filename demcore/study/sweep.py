@@ -31,7 +31,6 @@ from tqdm import tqdm
 from demcore.results import io
 from demcore.errors import ParameterError, PhysicalStop, StateError
 from demcore.experiment import finished, run_case, sample_file
-from demcore.engine.jit import PACKAGE, source_digest
 from demcore.protocol.params import PREPARED
 from demcore.protocol.params import AXES
 from demcore.study.grid import JOBQUEUE, MAX_CASES, count, load_study, parse_settings
@@ -308,7 +307,7 @@ class _Status:
     def __init__(self, path, study):
         self.path, self.study = path, study.name
         self.cases, self.samples = {}, {}
-        self.code = dict(source=source_digest(PACKAGE), commit=_git_commit())
+        self.code = io.code_identity()
         try:  # a previous run's records are kept (other variants' too) and updated
             old = json.loads(path.read_text())
             self.previous, self.previous_samples = old.get("cases", {}), old.get("samples", {})
@@ -439,22 +438,6 @@ def _start_cluster(distributed, spec, workers):
     cluster = getattr(jobqueue, JOBQUEUE[spec["kind"]])(**options)
     cluster.scale(jobs=spec.get("jobs", 1))
     return cluster
-
-
-def _git_commit():
-    """The git commit of the source tree ('+dirty' when it has uncommitted changes), or None
-    where the package is not in a git checkout."""
-    import subprocess
-
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", "."],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head + ("+dirty" if dirty else "")
 
 
 def _cpus():
