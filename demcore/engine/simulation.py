@@ -9,6 +9,10 @@ Per step, in this order (YADE's engine list, ``ForceResetter`` to ``NewtonIntegr
     leapfrog of grains and walls    # motion.newton
     stop early if a grain moved by more than half the skin (neighbour rebuild) or is not finite
 
+On one thread the first three lines are one pass each over the walls and the pairs
+(``contact.grains_walls``, ``contact.pair_contacts`` with ``scatter``), which add the forces
+as they go in accumulate's order: the same bits as more threads.
+
 The kernel that runs many such steps is made by :func:`make_stepper` for one
 :class:`Features` tuple: what a scene does not use (moments, bonds, gravity, damping, servo)
 is a constant ``False`` in the compiled code, so it costs nothing.
