@@ -148,8 +148,30 @@ def run(args):
                 print(f"[{n}/{len(tasks)}] {futures[fut]} failed: {exc}", flush=True)
 
 
-def _curves(folders, pattern):
-    """{(cementation, k0_init, model): [(xi, k0) of each complete run]} of the folders."""
+def figure(yade, ours, target: Path) -> None:
+    """k0(xi) of every seed of both codes (:func:`_runs`), one panel per case (YADE red,
+    debond blue)."""
+    from matplotlib.figure import Figure
+
+    keys = sorted(set(yade) | set(ours))
+    if not keys:
+        return
+    fig = Figure(figsize=(4.2 * len(keys), 3.6), layout="constrained")
+    for ax, key in zip(np.atleast_1d(fig.subplots(1, len(keys))), keys):
+        for runs, colour, name in ((yade.get(key, {}), "tab:red", "YADE"),
+                                   (ours.get(key, {}), "tab:blue", "debond")):
+            for n, (xi, k0) in enumerate(runs.values()):
+                ax.plot(xi, k0, color=colour, lw=0.8, alpha=0.6,
+                        label=f"{name} ({len(runs)} seeds)" if n == 0 else None)
+        ax.set(title=f"{key[0]}, {key[2]}, from {key[1]:g}", xlabel="xi [-]", ylabel="k0 [-]")
+        ax.legend(fontsize=8)
+    fig.savefig(target, dpi=120)
+    print(f"\nfigure: {target}")
+
+
+def _runs(folders, pattern):
+    """{(cementation, k0_init, model): {seed: (xi, k0)}} of the complete results files of the
+    folders (a later folder's seeds add to an earlier's), each file read once."""
     import xarray as xr
 
     out = {}
@@ -159,44 +181,8 @@ def _curves(folders, pattern):
                 continue
             key = (ds.attrs["cementation"], float(ds["k0_init"]), ds.attrs["model"])
             ok = np.isfinite(ds["k0"].values) & np.isfinite(ds["xi"].values)
-            out.setdefault(key, []).append((ds["xi"].values[ok], ds["k0"].values[ok]))
-    return out
-
-
-def figure(folders, target: Path) -> None:
-    """k0(xi) of every seed of both codes, one panel per case (YADE red, debond blue)."""
-    from matplotlib.figure import Figure
-
-    yade = _curves([f / "yade_nc" for f in folders], "*.yade.nc")
-    ours = _curves([f / "debond" for f in folders], "*.nc")
-    keys = sorted(set(yade) | set(ours))
-    if not keys:
-        return
-    fig = Figure(figsize=(4.2 * len(keys), 3.6), layout="constrained")
-    for ax, key in zip(np.atleast_1d(fig.subplots(1, len(keys))), keys):
-        for curves, colour, name in ((yade.get(key, []), "tab:red", "YADE"),
-                                     (ours.get(key, []), "tab:blue", "debond")):
-            for n, (xi, k0) in enumerate(curves):
-                ax.plot(xi, k0, color=colour, lw=0.8, alpha=0.6,
-                        label=f"{name} ({len(curves)} seeds)" if n == 0 else None)
-        ax.set(title=f"{key[0]}, {key[2]}, from {key[1]:g}", xlabel="xi [-]", ylabel="k0 [-]")
-        ax.legend(fontsize=8)
-    fig.savefig(target, dpi=120)
-    print(f"\nfigure: {target}")
-
-
-def _finals(folder: Path, pattern: str):
-    """{(cementation, k0_init, model): {seed: final k0}} of the results files."""
-    import xarray as xr
-
-    out = {}
-    for path in sorted(folder.glob(pattern)):
-        with xr.open_dataset(path) as ds:
-            if ds.attrs.get("status") != "complete":
-                continue
-            k0 = ds["k0"].values
-            key = (ds.attrs["cementation"], float(ds["k0_init"]), ds.attrs["model"])
-            out.setdefault(key, {})[int(ds["seed"])] = float(k0[np.isfinite(k0)][-1])
+            out.setdefault(key, {})[int(ds["seed"])] = (ds["xi"].values[ok],
+                                                        ds["k0"].values[ok])
     return out
 
 
@@ -206,12 +192,10 @@ def report(args):
     import xarray as xr
 
     outs = [Path(o) for o in args.out]
-    yade, ours = {}, {}
-    for out in outs:  # folders of other seeds of the same cases add their seeds
-        for into, found in ((yade, _finals(out / "yade_nc", "*.yade.nc")),
-                            (ours, _finals(out / "debond", "*.nc"))):
-            for key, by_seed in found.items():
-                into.setdefault(key, {}).update(by_seed)
+    yade_runs = _runs([o / "yade_nc" for o in outs], "*.yade.nc")
+    our_runs = _runs([o / "debond" for o in outs], "*.nc")
+    yade, ours = ({key: {seed: float(k0[-1]) for seed, (_, k0) in by_seed.items()}
+                   for key, by_seed in runs.items()} for runs in (yade_runs, our_runs))
     print("(a) same sample: debond from YADE's state after h (first seed of each folder)\n")
     print("| case | YADE final k0 | debond final k0 | difference | chaos floor | within 2 floors |")
     print("|---|---|---|---|---|---|")
@@ -251,7 +235,7 @@ def report(args):
                         for s in sorted(set(ours[key]) & set(yade[key])))
         print(f"| {key[0]} {key[2]} from {key[1]:g} | {n} | {diff:+.4f} | {half:.4f} | "
               f"{verdict} | {each} |")
-    figure(outs, outs[0] / "k0_xi.png")
+    figure(yade_runs, our_runs, outs[0] / "k0_xi.png")
 
 
 def main(argv=None):

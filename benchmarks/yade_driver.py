@@ -276,7 +276,7 @@ class Driver:
         m, s = self.c["m_log"], self.c["s_log"]
         lo, hi = self.p["area_min"] / U, self.p["area_max"] / U
         if self.p["area_sampling"] == "grid":
-            a = np.linspace(lo, hi, 20000)
+            a = np.linspace(lo, hi, self.c["area_grid_points"])
             pdf = np.exp(-(np.log(a) - m) ** 2 / (2 * s * s)) / (a * s * np.sqrt(2 * np.pi))
             return self.rng.choice(a, size=n, p=pdf / pdf.sum()) * U
         areas = self.rng.lognormal(m, s, n)

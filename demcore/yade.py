@@ -178,10 +178,13 @@ def oedometer_from_yade(path, params):
 def case_json(params) -> dict:
     """The case as ``benchmarks/yade_driver.py`` reads it: every parameter
     (``CaseParams.to_attrs``) and the derived values the driver needs, in SI units."""
+    from demcore.protocol.params import AREA_GRID_POINTS
+
     law = params.law
     return {"params": params.to_attrs(), "box_edge": params.box_edge,
             "young_cemented": params.young_cemented, "p_c": params.p_c,
-            "p_cementation": params.p_cementation, "m_log": law.m_log, "s_log": law.s_log}
+            "p_cementation": params.p_cementation, "m_log": law.m_log, "s_log": law.s_log,
+            "area_grid_points": AREA_GRID_POINTS}
 
 
 def import_run(folder, out_dir) -> Path:
