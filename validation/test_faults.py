@@ -5,11 +5,15 @@
 - A case killed with SIGKILL during dissolution resumes when the same command is run again
   and ends with exactly the result of an uninterrupted run (one thread, same seed).
 - A sweep stopped with SIGTERM stops its worker processes too, and says how to resume.
+- Ctrl-C or SIGTERM while a run's kernel computes ends with the resume hint and exit
+  status 130, not a traceback.
 """
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -97,6 +101,35 @@ def test_sigkill_during_dissolution_then_resume(tmp_path):
         if name != "wall_time":
             np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
     assert not list(cut_dir.glob("*.checkpoint.npz"))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_during_a_run_says_interrupted(sig, tmp_path):
+    """The signal arrives after the progress bar's first check of step c, while the numba
+    kernel steps the packing on two threads (where the interruption reached the user as a
+    SystemError traceback, exit status 1, in 2 of 6 tries by hand: the signal must land
+    while numba hands a result back, so this run need not meet the race): the resume hint
+    and the shell's status 130."""
+    proc = subprocess.Popen([sys.executable, "-m", "demcore.cli", "run", *BASE, "--grains",
+                             "200", "--threads", str(min(2, os.cpu_count())), "--out",
+                             str(tmp_path)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    err = []
+    reader = threading.Thread(target=lambda: err.extend(iter(lambda: proc.stderr.read(1), "")))
+    reader.start()
+    deadline = time.time() + 300
+    while (time.time() < deadline and not re.search(r"\b[1-9]\d* checks", "".join(err))
+           and proc.poll() is None):
+        time.sleep(0.1)
+    time.sleep(0.5)
+    proc.send_signal(sig)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    text = "".join(err)
+    # 130, or killed by SIGINT (-2) where Python deems the interruption unhandled at exit
+    # (it re-raises SIGINT on itself after main returned): the shell reads 130 for both
+    assert proc.returncode in (130, -signal.SIGINT), text[-2000:]
+    assert "debond: interrupted" in text and "Traceback" not in text
 
 
 def test_sigterm_stops_a_sweep_and_its_workers(tmp_path):

@@ -224,11 +224,19 @@ class Simulation:
             if self._max_move() <= 0.0:
                 self._rebuild()
             g = self.grains
-            k, status = stepper(
-                nsteps - done, self.step, self.dt, self.material.view(), self.gravity,
-                self.damping, self.kp, self._max_move(), g.view(), self._pos_ref,
-                self.pairs.view(), self.bonds.view(), self.walls.view(),
-                self.wall_contacts.view(), self._scratch, self.counts, every, resume)
+            try:
+                k, status = stepper(
+                    nsteps - done, self.step, self.dt, self.material.view(), self.gravity,
+                    self.damping, self.kp, self._max_move(), g.view(), self._pos_ref,
+                    self.pairs.view(), self.bonds.view(), self.walls.view(),
+                    self.wall_contacts.view(), self._scratch, self.counts, every, resume)
+            except SystemError as exc:
+                # Ctrl-C or SIGTERM while the kernel runs: Python's handler raises when numba
+                # hands the result back, and numba wraps that KeyboardInterrupt in a
+                # SystemError; the caller sees the interruption itself
+                if isinstance(exc.__cause__, KeyboardInterrupt):
+                    raise exc.__cause__ from None
+                raise
             done += k
             self.step += k
             resume = status == Status.PAUSED
