@@ -165,8 +165,29 @@ def _demo(args):
         _demo_picture(path)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose refusals take the form of every other failure: the usage, then
+    ``debond: error: ...`` and exit status 2 (argparse's own says ``debond run: error:``)."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(2, f"debond: error: {message} (see {self.prog} -h)\n")
+
+
+def _whole(text):
+    """An integer option that may be written as a float ('3e3', '200.0'); a fraction is
+    refused by argparse with the option named."""
+    value = float(text)
+    if not value.is_integer():
+        raise ValueError(text)
+    return int(value)
+
+
+_whole.__name__ = "whole number"  # argparse names the type in its message
+
+
 def parser():
-    ap = argparse.ArgumentParser(prog="debond", description="DEM of a cemented granular "
+    ap = _Parser(prog="debond", description="DEM of a cemented granular "
                                  "sample whose bonds dissolve in an oedometer: k0(xi).")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -187,10 +208,10 @@ def parser():
                      help="untreated, 2T, 2MB, 11BB, 13BT or 13MB")
     run.add_argument("--pressure", type=float, required=True, help="P_confinement [Pa]")
     run.add_argument("--k0", type=float, required=True, help="initial k0 of step h [-]")
-    run.add_argument("--grains", type=int, default=3000)
+    run.add_argument("--grains", type=_whole, default=3000)
     run.add_argument("--model", default="global", help="global, local or constant")
     run.add_argument("--preset", default="paper", help="paper, script or fast")
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--seed", type=_whole, default=0)
     run.add_argument("--set", action="append", metavar="NAME=VALUE",
                      help="override any parameter (e.g. --set young_override=1e9)")
     common(run)

@@ -42,6 +42,8 @@ BAD = [
     (BASE + ["--model", "glob"], ["model", "global"]),
     (BASE + ["--preset", "fastest"], ["preset", "fast"]),
     (BASE + ["--grains", "3"], ["grains", "10"]),
+    (BASE + ["--grains", "1e9"], ["grains = 1000000000", "1e+06"]),
+    (BASE + ["--grains", "2.5e3x"], ["debond: error: argument --grains", "2.5e3x"]),
     (BASE + ["--set", "presure=1e6"], ["presure", "pressure"]),
     (BASE + ["--set", "damping=1.5"], ["damping"]),
     (BASE + ["--out", "/proc/debond-cannot-write"], ["/proc/debond-cannot-write"]),
