@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from demcore import cli
+from demcore.errors import StateError
 from demcore.experiment import case_name
 from demcore.results.io import save_checkpoint
 from demcore.protocol.params import make_case
@@ -174,6 +175,27 @@ def test_a_stale_lock_is_taken_over_with_a_message(tmp_path, capsys):
         assert json.loads(path.read_text())["pid"] == os.getpid()
     assert "taking over the lock" in capsys.readouterr().err
     assert not path.exists()
+
+
+def test_a_lock_whose_pid_is_now_another_process_is_taken_over(tmp_path, capsys):
+    """After a restart the pid of a lock's owner may belong to another process (here: this
+    one; a container numbers its processes from 1 again): its process stamp (boot id and
+    start time) differs, so the lock is stale and taken over. The same pid with its own
+    stamp, this process's lock, is held."""
+    from demcore.results.io import Lock, _process_stamp
+
+    path = tmp_path / "case.lock"
+    mine = _process_stamp(os.getpid())
+    assert mine is not None and mine == _process_stamp(os.getpid())
+    owner = {"host": socket.gethostname(), "pid": os.getpid(), "since": "before the restart"}
+    path.write_text(json.dumps({**owner, "process": "another-boot:12345"}))
+    with Lock(path, "case 'x'"):
+        assert json.loads(path.read_text())["process"] == mine
+    assert "taking over the lock" in capsys.readouterr().err
+    path.write_text(json.dumps({**owner, "process": mine}))
+    with pytest.raises(StateError, match="is being written by process"):
+        with Lock(path, "case 'x'"):
+            pass
 
 
 def test_a_zombie_owner_does_not_hold_a_lock(tmp_path, capsys):

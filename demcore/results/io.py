@@ -345,17 +345,19 @@ def debond_version():
 
 class Lock:
     """An exclusive claim of one process on an output (a case, a stored stage, a sweep's
-    folder): the file ``PATH`` holds the owner's host, pid and start time, made with
-    O_EXCL (atomic on local and network file systems). A lock left by a process that is gone
-    (same host, pid no longer running) is taken over with a message on stderr; one held by a
-    live process, or by a process on another host (which cannot be checked from here), is
-    refused with its owner named. ``with Lock(path): ...`` releases it at the end."""
+    folder): the file ``PATH`` holds the owner's host, pid, start time and process stamp
+    (:func:`_process_stamp`), made with O_EXCL (atomic on local and network file systems). A
+    lock left by a process that is gone (same host, and the pid no longer running or now
+    another process: a pid used again after a restart, as container pids are) is taken over
+    with a message on stderr; one held by a live process, or by a process on another host
+    (which cannot be checked from here), is refused with its owner named.
+    ``with Lock(path): ...`` releases it at the end."""
 
     def __init__(self, path, what):
         self.path, self.what = Path(path), what
         self.owner = {"host": socket.gethostname(), "pid": os.getpid(),
                       "since": datetime.datetime.now(datetime.timezone.utc)
-                      .isoformat(timespec="seconds")}
+                      .isoformat(timespec="seconds"), "process": _process_stamp(os.getpid())}
 
     def __enter__(self):
         text = json.dumps(self.owner)
@@ -398,10 +400,24 @@ class Lock:
             return None if age > 10 else {"pid": "?", "host": "?", "since": "just now"}
         if host != self.owner["host"]:
             return held
-        if _running(pid):
+        stamp = held.get("process")
+        if _running(pid) and (stamp is None or stamp == _process_stamp(pid)):
             return held
         print(f"debond: taking over the lock '{self.path}' of process {pid}, which is gone",
               file=sys.stderr)
+        return None
+
+
+def _process_stamp(pid) -> str | None:
+    """'boot id:start time' of process ``pid`` (Linux: the kernel's boot id and the start
+    time in clock ticks since boot, field 22 of /proc/PID/stat): with the pid it names one
+    process of one boot of this host. None where /proc does not tell (then a lock's pid
+    alone is checked)."""
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        with open(f"/proc/{pid}/stat") as fh:
+            return f"{boot}:{fh.read().rsplit(')', 1)[1].split()[19]}"
+    except (OSError, IndexError):
         return None
 
 
