@@ -8,6 +8,7 @@ shows and which cases it draws. A figure with no case to draw is a placeholder t
 so the report always has every figure. Matplotlib draws off screen (Figure objects, Agg for
 PNG); no window is opened and no pyplot state is touched.
 """
+import collections
 import csv
 import html
 import json
@@ -68,13 +69,13 @@ def build_report(directory, out=None, *, phi_deg=None):
         plot.figure.set_layout_engine("none")  # the PDF keeps the layout the PNG computed
         plot.figure.savefig(out / f"{plot.name}.pdf")
         plots.append(plot)
-    failures, stopped = _outcomes(Path(directory) / STATUS_FILE)
+    failures, stopped, sweep = _outcomes(Path(directory) / STATUS_FILE)
     tables = [findings_table(runs, stopped), preparation_table(runs), failure_table(runs, phi),
               size_table(runs)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])
-    page = _page(study, runs, plots, tables, failures, stopped)
+    page = _page(study, runs, plots, tables, failures, stopped, sweep)
     target = out / "report.html"
     io.atomic_write(target, lambda tmp: tmp.write_text(page, encoding="utf-8"))
     return target
@@ -87,25 +88,33 @@ def main(args):
 
 
 def _outcomes(path):
-    """({case: error} of the failed cases, {case: record} of the physically stopped ones) of
-    sweep_status.json; empty where there is none."""
+    """({case: error} of the failed cases, {case: record} of the physically stopped ones,
+    the line that says how far the sweep got) of sweep_status.json; empty where there is
+    none."""
     try:
         cases = json.loads(path.read_text()).get("cases", {})
     except (OSError, ValueError):
-        return {}, {}
+        return {}, {}, ""
     failed = {name: entry.get("error", "") for name, entry in cases.items()
               if entry.get("state") == "failed"}
     stopped = {name: entry for name, entry in cases.items() if entry.get("state") == "stopped"}
-    return failed, stopped
+    counts = collections.Counter(entry.get("state", "pending") for entry in cases.values())
+    ended = counts["complete"] + counts["stopped"] + counts["failed"]
+    sweep = (f"{len(cases)} cases: {counts['complete']} complete, {counts['stopped']} stopped "
+             f"(a physical outcome), {counts['failed']} failed, {len(cases) - ended} not run to "
+             "the end" + ("" if ended == len(cases) else
+                          " (the sweep is not over: this report is partial)"))
+    return failed, stopped, sweep
 
 
-def _page(study, runs, plots, tables, failures, stopped):
+def _page(study, runs, plots, tables, failures, stopped, sweep=""):
     e = html.escape
     attrs = study.attrs
     states = [str(run.data["status"].item()) for run in runs]
     facts = [("study folder", attrs.get("study_directory", "")),
              ("cases", f"{len(runs)} ({states.count('complete')} complete, "
                        f"{len(runs) - states.count('complete')} not finished)"),
+             *([("sweep", sweep)] if sweep else []),
              ("grid", describe(runs)),
              ("preset", attrs.get("preset", "varies")), ("grains", attrs.get("grains", "varies")),
              ("debond", attrs.get("debond_version", "varies"))]

@@ -53,6 +53,8 @@ def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     assert "Cases: 9 cases" in page  # delta k0: the main grid's cases
     assert "5 of 5 cases lie inside the window. Cases: 5 cases" in page  # k0(xi): global
     assert "RuntimeError: synthetic" in page
+    assert ("<b>sweep</b>: 1 cases: 0 complete, 0 stopped (a physical outcome), 1 failed, 0 not "
+            "run to the end</li>") in page  # the status file's one case: over, not partial
     report = tmp_path / "report"
     for table in ("findings", "preparation_bonds", "failure"):
         assert f'<table id="{table}">' in page and (report / f"{table}.csv").stat().st_size > 0
@@ -71,4 +73,15 @@ def test_report_with_missing_cases_has_placeholders(tmp_path, capsys):
     assert page.count("Not drawn: the study has no case of the main grid with the global") == 6
     assert "Not drawn: the study has no variant" in page
     assert "phi = 30.0 deg" in page
-    assert "Failed cases" not in page
+    assert "Failed cases" not in page and "<b>sweep</b>" not in page  # no status file
+
+
+def test_report_of_a_sweep_not_over_says_it_is_partial(tmp_path):
+    """The status file plans three cases, one ran: the report counts the sweep's cases, not
+    only the results files it found, and says that it is partial."""
+    write_case(tmp_path, make_case("2T", 1e6, 0.7, grains=150), steps=3)
+    (tmp_path / "sweep_status.json").write_text(json.dumps({"cases": {
+        "a": {"state": "complete"}, "b": {"state": "pending"}, "c": {"state": "running"}}}))
+    page = build_report(tmp_path).read_text()
+    assert ("3 cases: 1 complete, 0 stopped (a physical outcome), 0 failed, 2 not run to the "
+            "end (the sweep is not over: this report is partial)") in page
