@@ -314,6 +314,10 @@ def main(argv=None):
         print(f"debond: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        # a second signal must not break the shutdown with a traceback: a batch system
+        # signals the whole process group (this process once more), a user presses Ctrl-C twice
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         print("\ndebond: interrupted; run the same command again to resume from the last "
               "snapshot", file=sys.stderr)
         return 130

@@ -8,6 +8,7 @@
 - Ctrl-C or SIGTERM while a run's kernel computes ends with the resume hint and exit
   status 130, not a traceback.
 """
+import json
 import os
 import re
 import signal
@@ -134,15 +135,20 @@ def test_signal_during_a_run_says_interrupted(sig, tmp_path):
     assert "debond: interrupted" in text and "Traceback" not in text
 
 
-def test_sigterm_stops_a_sweep_and_its_workers(tmp_path):
-    """SIGTERM to ``debond sweep`` while a worker computes: exit status 130 with the resume
-    hint, and no worker process left running (none would keep writing to the folder)."""
+@pytest.mark.parametrize("group", [False, True], ids=["process", "process group"])
+def test_sigterm_stops_a_sweep_and_its_workers(group, tmp_path):
+    """SIGTERM to ``debond sweep`` while a worker computes, alone or followed by one to its
+    whole process group (as a batch system's cancel or ``timeout``: the sweep gets two, each
+    worker one; the second reached the user as a traceback from the shutdown): status 130 with
+    the resume hint and no traceback, no worker process left running (none would keep
+    writing to the folder), and the case still to run, not failed."""
     study = tmp_path / "one.toml"
     study.write_text('[grid]\ncementation = ["13MB"]\npressure = [1e6]\nk0_init = [0.7]\n'
                      '[common]\ngrains = 200\n')
     proc = subprocess.Popen([sys.executable, "-m", "demcore.cli", "sweep", str(study), "--out",
                              str(tmp_path / "out"), "--workers", "1", "--quiet"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     deadline, children = time.time() + 120, []
     while time.time() < deadline and not children:
         time.sleep(0.5)
@@ -151,10 +157,15 @@ def test_sigterm_stops_a_sweep_and_its_workers(tmp_path):
     assert children, "the sweep started no worker"
     time.sleep(3)  # the worker is computing
     proc.send_signal(signal.SIGTERM)
+    if group:  # then to the group, as coreutils' timeout does: the sweep gets a second one
+        time.sleep(0.3)  # while it shuts down (two at once would be delivered as one)
+        os.killpg(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "resume" in err
+    assert proc.returncode == 130 and "resume" in err and "Traceback" not in err, err
     time.sleep(1)
     assert not [pid for pid in children if _running(pid)]
+    status = json.loads((tmp_path / "out" / "sweep_status.json").read_text())
+    assert [case["state"] for case in status["cases"].values()] == ["pending"], status
 
 
 def _running(pid):
