@@ -83,8 +83,7 @@ def _run(args, params=None):
     from demcore.experiment import case_name, run_case
 
     params = params or _case_from_args(args)
-    if args.threads:
-        numba.set_num_threads(args.threads)
+    numba.set_num_threads(args.threads or 1)
     bar = Progress(not args.quiet)
     try:
         ds = run_case(params, args.out, prepare_only=args.prepare_only,
@@ -193,7 +192,10 @@ def parser():
 
     def common(p):
         p.add_argument("--out", default="results", help="output folder (default results/)")
-        p.add_argument("--threads", type=int, default=None, help="worker threads")
+        p.add_argument("--threads", type=int, default=None,
+                       help="worker threads (default 1: the one-thread step loop is cached on "
+                            "disk; more threads step a 3000-grain sample about 1.2x faster but "
+                            "compile their loop in every run, 20-70 s per phase here)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--prepare-only", action="store_true",
                        help="stop after step h and write the prepared sample")

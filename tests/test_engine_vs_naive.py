@@ -569,7 +569,7 @@ CACHE_SCRIPT = """
 import json
 import numpy as np
 from demcore.engine.contact import pair_contacts
-from demcore.engine.simulation import Simulation
+from demcore.engine.simulation import Simulation, make_stepper
 from demcore.engine.state import Material
 from demcore.engine.state import Grains, Walls
 R = 1e-4
@@ -586,11 +586,14 @@ on = np.flatnonzero(sim.pairs.active)
 sim.make_bonds(on, rng.uniform(1e-10, 3e-10, len(on)))
 sim.run(30)
 stats = getattr(pair_contacts, "stats", None)  # None with NUMBA_DISABLE_JIT
+loop = getattr(make_stepper(sim.features, serial=True), "stats", None)
 p = sim.pairs
 print(json.dumps(dict(
-    features=list(sim.features),
+    features=list(sim.features), threads=sim.threads,
     hits=stats and sum(stats.cache_hits.values()),
     misses=stats and sum(stats.cache_misses.values()),
+    loop_hits=loop and sum(loop.cache_hits.values()),
+    loop_misses=loop and sum(loop.cache_misses.values()),
     counts=sim.counts.tolist(), modes=sim.bonds.mode.tolist(),
     state={k: np.asarray(v).tolist() for k, v in dict(
         pos=g.pos, vel=g.vel, angvel=g.angvel, ori=g.ori, force=g.force, torque=g.torque,
@@ -623,13 +626,18 @@ def cache_runs():
 def test_contact_kernel_is_loaded_from_the_disk_cache_in_a_new_process(cache_runs):
     """The contact law kernel (``contact.pair_contacts``, the costliest to compile; the one
     thread of this scene calls it directly, more threads through the parallel
-    ``sphere_sphere_forces``) is cached on disk. A first process makes sure the entry exists (it compiles and saves it,
-    or loads it); a second process must load it from disk: its dispatcher reports a cache
-    hit and no miss (no JIT compile). The small step loop that calls it is deliberately not
+    ``sphere_sphere_forces``) and the one-thread step loop that calls it (compiling it, which
+    links the kernels, took 8-30 s per process and feature set) are cached on disk. A first
+    process makes sure the entries exist (it compiles and saves them, or loads them); a
+    second process must not compile: the loop's dispatcher reports a cache hit and no miss,
+    the contact kernel's no miss (the loop loaded from disk holds the kernel's code, so
+    its own dispatcher is not called at all). The loop of more threads is deliberately not
     cached (engine.make_stepper: a cached caller of cached parallel kernels can crash)."""
     first, second, _ = cache_runs
     assert second["features"] == first["features"] == [True, True, True, False, False]
-    assert second["hits"] >= 1 and second["misses"] == 0, (first, second)
+    assert second["threads"] == 1
+    assert second["loop_hits"] >= 1 and second["loop_misses"] == 0, (first, second)
+    assert second["misses"] == 0, (first, second)
 
 
 def test_cached_kernels_compute_what_the_current_sources_say(cache_runs):

@@ -85,10 +85,12 @@ def make_stepper(features: Features, serial: bool = False):
     MOMENTS, BONDS, GRAVITY, DAMPING, SERVO = (bool(f) for f in features)
     SERIAL = bool(serial)
 
-    # Not cached on disk: a cached caller of cached parallel kernels can crash when loaded
-    # in a later process (numba issues #8578, #10128; reproduced here with numba 0.68.1).
-    # Compiling this small loop costs about a second; the kernels it calls stay cached.
-    @njit(cache=False)
+    # The loop of more threads is not cached on disk: a cached caller of cached parallel
+    # kernels can crash when loaded in a later process (numba issues #8578, #10128;
+    # reproduced here with numba 0.68.1). The one-thread loop is: numba prunes the branches
+    # on SERIAL before typing, so it calls no parallel kernel, and compiling it (which links
+    # the kernels) took 8-30 s per process and feature set, most of a short run's time.
+    @njit(cache=SERIAL)
     def run(nsteps, step0, dt, m, gravity, damping, kp, max_move, g, pos_ref, p, b, w, c,
             scratch, counts, every, resume):
         for s in range(nsteps):
