@@ -107,7 +107,7 @@ def _outcomes(path):
     return failed, stopped, sweep
 
 
-def _page(study, runs, plots, tables, failures, stopped, sweep=""):
+def _page(study, runs, plots, tables, failures, stopped, sweep):
     e = html.escape
     attrs = study.attrs
     states = [str(run.data["status"].item()) for run in runs]
