@@ -73,6 +73,9 @@ def _check_options(args):
     if getattr(args, "vtk_every", None) is not None and args.vtk_every < 1:
         raise ParameterError(f"--vtk-every = {args.vtk_every} must be an integer >= 1 "
                              "(snapshots between VTK files)")
+    if getattr(args, "save_every", None) is not None and not args.save_every >= 0:
+        raise ParameterError(f"--save-every = {args.save_every} must be >= 0 [s] (0: save "
+                             "after every snapshot)")
     if getattr(args, "out", None) is not None and not args.out.strip():
         raise ParameterError("--out is empty: name an output folder")
 
@@ -80,7 +83,7 @@ def _check_options(args):
 def _run(args, params=None):
     import numba
 
-    from demcore.experiment import case_name, run_case
+    from demcore.experiment import SAVE_EVERY, case_name, run_case
 
     params = params or _case_from_args(args)
     numba.set_num_threads(args.threads or 1)
@@ -88,7 +91,8 @@ def _run(args, params=None):
     try:
         ds = run_case(params, args.out, prepare_only=args.prepare_only,
                       from_sample=args.from_sample, from_yade=args.from_yade,
-                      vtk_every=args.vtk_every, progress=bar)
+                      vtk_every=args.vtk_every, progress=bar,
+                      save_every=SAVE_EVERY if args.save_every is None else args.save_every)
     finally:
         bar.close()
     if ds is None:
@@ -204,6 +208,11 @@ def parser():
                        help="dissolve a YADE sample after step h (benchmarks/yade_driver.py)")
         p.add_argument("--vtk-every", type=int, default=None,
                        help="write grains and bonds as VTK every N snapshots")
+        p.add_argument("--save-every", type=float, default=None, metavar="SECONDS",
+                       help="longest wall time between two saves of the results file and "
+                            "checkpoint during the dissolution (default 10; 0: after every "
+                            "snapshot). Ctrl-C or SIGTERM saves the last snapshot; only a "
+                            "run killed outright loses work, at most this much")
 
     run = sub.add_parser("run", help="run one case")
     run.add_argument("--cementation", required=True,

@@ -2,13 +2,14 @@
 
 Files in the output folder, for a case named ``NAME`` (:func:`case_name`):
 
-- ``NAME.nc``: the results, an xarray Dataset (``io.VARIABLES``), rewritten atomically after
-  every snapshot; attribute ``status`` is ``running``, then ``complete`` once the last bond is
-  gone (or ``stopped: max_snapshots (...)`` if the cap on increments came first);
+- ``NAME.nc``: the results, an xarray Dataset (``io.VARIABLES``), rewritten atomically with
+  the checkpoint at most every ``save_every`` seconds (:data:`SAVE_EVERY`) and when the run
+  ends or is stopped; attribute ``status`` is ``running``, then ``complete`` once the last bond
+  is gone (or ``stopped: max_snapshots (...)`` if the cap on increments came first);
 - ``NAME.lock`` while a process runs the case (host, pid): a second run of the same case
   into the same folder is refused, a lock left by a killed run is taken over;
-- ``NAME.checkpoint.npz``: the full state after the last snapshot, from which the same command
-  resumes a killed case bit for bit; at the end it becomes
+- ``NAME.checkpoint.npz``: the full state after the last snapshot saved, from which the same
+  command resumes a killed case bit for bit; at the end it becomes
 - ``NAME.final.npz``: the state once every bond is gone (:func:`load_state` reads it), for
   probes of the debonded skeleton;
 - ``PREP.sample.npz``: the prepared sample after step h with its record, shared by every case
@@ -33,7 +34,7 @@ import xarray as xr
 from demcore.results import io
 from demcore.protocol.dissolve import Dissolution
 from demcore.engine.simulation import Simulation
-from demcore.errors import StateError
+from demcore.errors import ParameterError, StateError
 from demcore.protocol.oedometer import Oedometer
 from demcore.protocol.params import PREPARED, CaseParams
 from demcore.engine.state import INTACT
@@ -76,14 +77,30 @@ def _oedo_meta(oedo: Oedometer) -> dict:
     return dict(cemented=oedo.cemented, n_bond_f=oedo.n_bond_f, a_ref=oedo.a_ref)
 
 
-def save_state(path, oedo: Oedometer, record: dict, **extra):
-    """Store the oedometer's full state, its preparation record, the case parameters, the
-    code that wrote it (``io.code_identity``) and ``extra`` metadata (JSON-serialisable) in
-    one checkpoint file."""
+SAVE_EVERY = 10.0
+"""Default wall time [s] between two saves of a dissolving case (results file and checkpoint).
+
+Rewriting them costs about 0.3 s at 3000 grains (the netCDF file's ~40 variables and ~130
+attributes through xarray, and a 4 MB checkpoint) against 2-3 s of DEM per increment, and
+most of a small case's run time (60 grains: 16-20 s with a save after every snapshot, 9-10 s
+with this default). A run stopped by Ctrl-C, SIGTERM or an error saves its
+last snapshot before it ends, so only a run killed outright (SIGKILL, a lost host) loses
+work: at most this much. 0 saves after every snapshot."""
+
+
+def state_of(oedo: Oedometer, record: dict, **extra) -> tuple[dict, dict]:
+    """(arrays, meta) of a checkpoint: the oedometer's full state (copied, so later steps
+    leave it as it is), its preparation record, the case parameters, the code that made it
+    (``io.code_identity``) and ``extra`` metadata (JSON-serialisable)."""
     arrays, meta = oedo.sim.state()
-    io.save_checkpoint(path, arrays, dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
-                                          params=oedo.params.to_attrs(),
-                                          code=io.code_identity(), **extra))
+    return ({name: np.array(value) for name, value in arrays.items()},
+            dict(sim=meta, oedo=_oedo_meta(oedo), record=record,
+                 params=oedo.params.to_attrs(), code=io.code_identity(), **extra))
+
+
+def save_state(path, oedo: Oedometer, record: dict, **extra):
+    """Store :func:`state_of` the oedometer in one checkpoint file."""
+    io.save_checkpoint(path, *state_of(oedo, record, **extra))
 
 
 def prepared(params: CaseParams, out: Path, *, until: str = "h", progress=None, tell=None):
@@ -174,13 +191,18 @@ def load_state(path, params: CaseParams):
 
 
 def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=None,
-             from_yade=None, vtk_every=None, progress=None) -> xr.Dataset | None:
+             from_yade=None, vtk_every=None, progress=None,
+             save_every=SAVE_EVERY) -> xr.Dataset | None:
     """Run one case into ``out_dir`` (resuming it if a checkpoint is there) and return its
     Dataset (None with ``prepare_only``: True or 'h' stops after the prepared sample, 'e' or
     'g' after that stored stage). ``from_sample``: a prepared sample of debond;
     ``from_yade``: a YADE state after h (:func:`demcore.yade.oedometer_from_yade`), whose
     dissolution debond runs. ``progress(event, **info)`` is told of every equilibrium check
-    and snapshot (the CLI draws its progress bar from it)."""
+    and snapshot (the CLI draws its progress bar from it). ``save_every`` [s]: the longest
+    wall time between two saves of the results file and checkpoint (:data:`SAVE_EVERY`)."""
+    if not save_every >= 0:
+        raise ParameterError(f"save_every = {save_every!r} s must be >= 0 (0: save after "
+                             "every snapshot)")
     if from_sample and from_yade:
         raise StateError("give --from-sample or --from-yade, not both")
     if from_sample:  # refused before anything is written
@@ -205,10 +227,12 @@ def run_case(params: CaseParams, out_dir, *, prepare_only=False, from_sample=Non
         prepared(params, out, until=until, progress=on_check, tell=tell)
         return None
     with io.Lock(out / f"{name}.lock", f"case '{name}'"):
-        return _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check)
+        return _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check,
+                         save_every)
 
 
-def _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check):
+def _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_check,
+              save_every):
     """run_case from the prepared sample (or the checkpoint) to the last bond."""
     nc, ckpt = out / f"{name}.nc", out / f"{name}.checkpoint.npz"
     if nc.exists() and not ckpt.exists():
@@ -249,17 +273,32 @@ def _dissolve(params, out, name, from_sample, from_yade, vtk_every, tell, on_che
         writer.append(diss.snapshot(oedo))
     series = [(xi, f"{name}_{k:04d}.vtp") for k, xi in enumerate(
         s["xi"] for s in writer.snapshots) if vtk_every and k and k % vtk_every == 0]
-    while not diss.done(oedo):
-        snap = diss.increment(oedo, progress=on_check)
-        writer.append(snap)
-        if vtk_every and diss.increments % vtk_every == 0:
-            (out / "vtk").mkdir(exist_ok=True)
-            file = write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtp", oedo.sim)
-            series.append((snap["xi"], file.name))
-            write_collection(out / "vtk" / f"{name}.pvd", series)
-        save_state(ckpt, oedo, record, dissolution=diss.as_meta(),
-                   n_snapshots=len(writer.snapshots))
-        tell("snapshot", snapshot=snap, increments=diss.increments)
+    unsaved, saved_at = None, time.monotonic()  # the newest snapshot's state, not on disk yet
+
+    def save():
+        nonlocal unsaved, saved_at
+        writer.write()  # before the checkpoint: a results file ahead of it is cut on resume
+        io.save_checkpoint(ckpt, *unsaved)
+        unsaved, saved_at = None, time.monotonic()
+
+    try:
+        while not diss.done(oedo):
+            snap = diss.increment(oedo, progress=on_check)
+            writer.append(snap, write=False)
+            if vtk_every and diss.increments % vtk_every == 0:
+                (out / "vtk").mkdir(exist_ok=True)
+                file = write_vtk(out / "vtk" / f"{name}_{diss.increments:04d}.vtp", oedo.sim)
+                series.append((snap["xi"], file.name))
+                write_collection(out / "vtk" / f"{name}.pvd", series)
+            unsaved = state_of(oedo, record, dissolution=diss.as_meta(),
+                               n_snapshots=len(writer.snapshots))
+            if time.monotonic() - saved_at >= save_every:
+                save()
+            tell("snapshot", snapshot=snap, increments=diss.increments)
+    except BaseException:
+        if unsaved is not None:  # stopped (Ctrl-C, SIGTERM, an error): keep what was computed
+            save()
+        raise
     left = oedo.sim.bonds.count(INTACT)
     writer.attrs["status"] = "complete" if left == 0 else (
         f"stopped: max_snapshots ({left} of {diss.n_bond0} bonds left after "
@@ -281,6 +320,7 @@ def run(cementation, pressure, k0_init, *, out_dir="results", **options) -> xr.D
     from demcore.protocol.params import make_case
 
     case_opts = {k: options.pop(k) for k in list(options)
-                 if k not in ("prepare_only", "from_sample", "vtk_every", "progress")}
+                 if k not in ("prepare_only", "from_sample", "vtk_every", "progress",
+                              "save_every")}
     params = make_case(cementation, pressure, k0_init, **case_opts)
     return run_case(params, out_dir, **options)

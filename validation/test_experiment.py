@@ -12,9 +12,11 @@ below and above the attractor, and their gap closes.
 """
 import numpy as np
 import pytest
+import xarray as xr
 
 from demcore.experiment import run_case, sample_name
 from demcore.protocol.params import make_case
+from demcore.results import io
 from theory.elastic import k0_elastic_window
 from validation.scenes import QUICK
 
@@ -78,25 +80,30 @@ def test_every_bond_ends_broken_and_counts_add_up(runs, key):
         assert "units" in ds[name].attrs and "long_name" in ds[name].attrs
 
 
-class Killed(Exception):
-    """Stands for the process being killed between two snapshots."""
-
-
-def test_killed_case_resumes_to_the_same_result(runs, tmp_path):
-    """A case interrupted after its third snapshot and run again with the same command ends
-    with exactly the result of the uninterrupted run (one thread, same seed): the checkpoint
-    holds the full state, and the results file was never half-written."""
+def test_stopped_case_saves_its_last_snapshot_and_resumes_to_the_same_result(runs, tmp_path):
+    """A case stopped (Ctrl-C: KeyboardInterrupt) after its third increment, with no save
+    due yet (save_every an hour), saves that snapshot on its way out: the results file and
+    the checkpoint both hold the start and three increments. Run again, it ends with exactly
+    the result of the uninterrupted run (one thread, same seed): the checkpoint holds the full
+    state, and the results file was never half-written."""
     params = case(0.7, "global")
     sample = runs["out"] / f"{sample_name(params)}.sample.npz"
 
-    def kill_after_three(event, **info):
-        if event == "snapshot" and info["increments"] == 3:
-            raise Killed
+    saved_before = []
 
-    with pytest.raises(Killed):
-        run_case(params, tmp_path, from_sample=sample, progress=kill_after_three)
-    partial = sorted(tmp_path.glob("*.nc"))
-    assert partial and sorted(tmp_path.glob("*.checkpoint.npz"))
+    def stop_after_three(event, **info):
+        if event == "snapshot":
+            saved_before.append(bool(sorted(tmp_path.glob("*.checkpoint.npz"))))
+            if info["increments"] == 3:
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_case(params, tmp_path, from_sample=sample, progress=stop_after_three,
+                 save_every=3600)
+    assert saved_before == [False] * 3  # no save was due during the three increments
+    (nc,), (ckpt,) = sorted(tmp_path.glob("*.nc")), sorted(tmp_path.glob("*.checkpoint.npz"))
+    assert xr.load_dataset(nc).sizes["step"] == 4
+    assert io.load_checkpoint(ckpt)[1]["n_snapshots"] == 4
     resumed = run_case(params, tmp_path, from_sample=sample)
     ref = runs[0.7, "global"]
     for name in ("k0", "xi", "n_bond", "iterations", "sigma_z", "fabric_force"):

@@ -47,6 +47,7 @@ BAD = [
     (BASE + ["--grains", "2.5e3x"], ["debond: error: argument --grains", "2.5e3x"]),
     (BASE + ["--set", "presure=1e6"], ["presure", "pressure"]),
     (BASE + ["--set", "damping=1.5"], ["damping"]),
+    (BASE + ["--save-every", "-1"], ["--save-every = -1", ">= 0"]),
     (BASE + ["--out", "/proc/debond-cannot-write"], ["/proc/debond-cannot-write"]),
 ]
 
@@ -69,15 +70,16 @@ def test_info_on_a_file_that_is_not_a_result():
 
 
 def test_sigkill_during_dissolution_then_resume(tmp_path):
-    """SIGKILL at a random moment of the dissolution (after the second checkpoint), then the
-    same command: the final file equals that of an uninterrupted run, variable by variable
-    (wall-clock times excepted)."""
+    """SIGKILL at a random moment of the dissolution (after the second checkpoint, saved after
+    every snapshot: ``--save-every 0``), then the same command: the final file equals that of
+    an uninterrupted run, variable by variable (wall-clock times excepted)."""
     ref_dir, cut_dir = tmp_path / "ref", tmp_path / "cut"
     ref = debond("run", *BASE, *TINY, "--out", str(ref_dir), timeout=900)
     assert ref.returncode == 0, ref.stderr
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "demcore.cli", "run", *BASE, *TINY,
-                             "--out", str(cut_dir)], env=env, stdout=subprocess.DEVNULL,
+                             "--save-every", "0", "--out", str(cut_dir)], env=env,
+                            stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
     last, changes = None, 0

@@ -181,9 +181,9 @@ class ResultWriter:
                             for k in range(ds.sizes["step"])]
         return writer
 
-    def append(self, snapshot):
+    def append(self, snapshot, *, write=True):
         """Check a snapshot (a dict holding every variable of :data:`VARIABLES`), keep it,
-        and rewrite the file atomically."""
+        and (``write``) rewrite the file atomically."""
         unknown = sorted(set(snapshot) - set(VARIABLES))
         if unknown:
             hint = difflib.get_close_matches(unknown[0], VARIABLES, n=1)
@@ -194,7 +194,8 @@ class ResultWriter:
         if missing:
             raise StateError(f"snapshot lacks the variables {missing}")
         self.snapshots.append({name: _checked(name, snapshot[name]) for name in VARIABLES})
-        self.write()
+        if write:
+            self.write()
 
     def to_dataset(self):
         """The snapshots as an xarray Dataset, with units, long names and attributes."""
