@@ -40,10 +40,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
-from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, INTACT
+from demcore.engine.simulation import Simulation
+from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION, INTACT, Grains, Material, Walls
 from naive import C_KEYS, N_WALLS, naive_step
 from demcore.yade import simulation_from_state
 
@@ -688,3 +690,25 @@ def test_one_thread_and_two_give_the_same_bits():
     assert np.array_equal(one.walls.coord, two.walls.coord)
     assert np.array_equal(one.walls.force, two.walls.force)
     assert np.array_equal(one.pairs.fs, two.pairs.fs) and np.array_equal(one.counts, two.counts)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba may use one thread here")
+def test_the_thread_count_belongs_to_the_run_not_to_the_stored_state():
+    """A stored state (a prepared sample, a checkpoint) does not carry the thread count it was
+    made with: continued (``debond run --threads N --from-sample S``, a resumed case) it steps
+    on the count of the run, numba's (which the CLI sets) from 2000 grains. It used to keep
+    the maker's: a sample of a one-thread sweep ran on one thread whatever --threads said,
+    and one made on two threads compiled the uncached loop in every one-thread run."""
+    n = 13  # 13^3 = 2197 grains on a loose lattice: the count, not the physics, matters
+    pos = np.array([(i, j, k) for i in range(n) for j in range(n) for k in range(n)], float)
+    g = Grains.from_positions(pos * 3e-4, np.full(len(pos), 1e-4), 2650.0)
+    w = Walls.box(pos.min(axis=0) * 3e-4 - 2e-4, pos.max(axis=0) * 3e-4 + 2e-4, young=1e9)
+    arrays, meta = Simulation(g, w, Material(young=1e9), 1e-7, threads=1).state()
+    assert "threads" not in meta
+    before = numba.get_num_threads()
+    try:
+        for count in (2, 1):
+            numba.set_num_threads(count)
+            assert Simulation.from_state(arrays, meta).threads == count
+    finally:
+        numba.set_num_threads(before)

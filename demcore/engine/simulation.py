@@ -139,7 +139,8 @@ class Simulation:
     dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] servo gain;
     skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
     below 2000 grains, where a parallel launch costs more than it saves, else numba's
-    current thread count, which ``debond --threads`` sets). Counters ``n_created``,
+    current thread count, which ``debond --threads`` sets; a setting of the run, not part of
+    the state: :meth:`from_state` takes the default again). Counters ``n_created``,
     ``n_broken_tension``, ``n_broken_shear`` accumulate over the run.
     """
 
@@ -263,12 +264,13 @@ class Simulation:
             arrays.update(to_arrays(getattr(self, name), prefix))
         meta = dict(material=dataclasses.asdict(self.material), dt=self.dt,
                     gravity=self.gravity.tolist(), damping=self.damping, kp=self.kp,
-                    skin=self.skin, step=self.step, threads=self.threads)
+                    skin=self.skin, step=self.step)
         return arrays, meta
 
     @classmethod
-    def from_state(cls, arrays: dict, meta: dict) -> "Simulation":
-        """Inverse of :meth:`state`."""
+    def from_state(cls, arrays: dict, meta: dict, threads=None) -> "Simulation":
+        """Inverse of :meth:`state`, stepped on ``threads`` (default as for a new one: the
+        same bits on any count)."""
         tables = {name: from_arrays(kind, arrays, prefix) for prefix, kind, name in _TABLES}
         try:
             material = Material(**meta["material"])
@@ -280,7 +282,7 @@ class Simulation:
                   gravity=meta["gravity"], damping=meta["damping"], kp=meta["kp"],
                   skin=meta["skin"], pairs=tables["pairs"],
                   wall_contacts=tables["wall_contacts"], bonds=tables["bonds"],
-                  step=meta["step"], threads=meta["threads"])
+                  step=meta["step"], threads=threads)
         sim.counts[:] = arrays["counts"]
         return sim
 
