@@ -409,16 +409,25 @@ class Lock:
         return None
 
 
+def _stat(pid) -> list[str] | None:
+    """The fields of /proc/PID/stat after the command name (field 3 on: the state first, the
+    start time in clock ticks since boot at index 19); None where /proc does not tell."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+
+
 def _process_stamp(pid) -> str | None:
     """'boot id:start time' of process ``pid`` (Linux: the kernel's boot id and the start
-    time in clock ticks since boot, field 22 of /proc/PID/stat): with the pid it names one
-    process of one boot of this host. None where /proc does not tell (then a lock's pid
-    alone is checked)."""
+    time of :func:`_stat`): with the pid it names one process of one boot of this host. None
+    where /proc does not tell (then a lock's pid alone is checked)."""
+    fields = _stat(pid)
     try:
         boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
-        with open(f"/proc/{pid}/stat") as fh:
-            return f"{boot}:{fh.read().rsplit(')', 1)[1].split()[19]}"
-    except (OSError, IndexError):
+        return f"{boot}:{fields[19]}"
+    except (OSError, IndexError, TypeError):
         return None
 
 
@@ -431,11 +440,8 @@ def _running(pid) -> bool:
         return False
     except PermissionError:
         return True
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except (OSError, IndexError):
-        return True
+    fields = _stat(pid)
+    return not fields or fields[0] not in ("Z", "X")
 
 
 def atomic_write(path, write):
