@@ -424,11 +424,13 @@ def _process_stamp(pid) -> str | None:
     time of :func:`_stat`): with the pid it names one process of one boot of this host. None
     where /proc does not tell (then a lock's pid alone is checked)."""
     fields = _stat(pid)
+    if fields is None or len(fields) < 20:
+        return None
     try:
         boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
-        return f"{boot}:{fields[19]}"
-    except (OSError, IndexError, TypeError):
+    except OSError:
         return None
+    return f"{boot}:{fields[19]}"
 
 
 def _running(pid) -> bool:
