@@ -2,6 +2,7 @@
 
     python benchmarks/bench_core.py [--fixture PATH] [--threads N] [--steps S]
     python benchmarks/bench_core.py --against REF [--rounds R]   # same-run A/B
+    python benchmarks/bench_core.py --profile [--fixture PATH]    # where a step's time goes
 
 ``--fixture`` is a recorded YADE state (default ``validation/data/cemented_3000.npz``, run by
 ``Simulation.run``) or a prepared sample of debond (``*.sample.npz``, e.g. from
@@ -24,6 +25,13 @@ position difference between the two after the same steps (in grain radii: round-
 where a change keeps the physics). The last line reads ``ratio: X``, the ratio of the best
 rate of each (on a shared machine a round's rate only drops under load, so the best of a few
 rounds is the least disturbed estimate), with the median of the rounds' ratios beside it.
+
+``--profile`` times each kernel of the one-thread step alone on the fixture's state, called
+as the step loop calls it: the wall contacts, the pair contacts with and without the moment
+law (the difference is the moment law's cost), the leapfrog, the neighbour-list test, and
+the whole step beside them; per step [us], per pair or grain [ns] and as a share of the
+step. A kernel called alone runs on arrays the others have just left in cache, so the parts
+add up to a little less than the step.
 """
 from __future__ import annotations
 
@@ -118,6 +126,71 @@ def against(ref: str, fixture: str, steps: int, rounds: int):
           f"ratios {float(np.median(ratios)):.3f})")
 
 
+def profile(path, steps):
+    """Time per step of each kernel of the one-thread step loop (see the module docstring).
+    Each is timed on a fresh copy of the scene (a kernel called alone leaves the state as the
+    step would not: the leapfrog without new forces, the law without motion)."""
+    from demcore.engine.contact import grains_walls, pair_contacts
+    from demcore.engine.motion import leapfrog, move_walls
+    from demcore.engine.neighbours import max_displacement
+
+    def fresh():
+        sim, advance = scene(path)
+        sim.threads = 1
+        advance(20)  # compile the step loop, build the neighbour list
+        return sim, advance
+
+    def kernels(sim):
+        f = sim.features
+        m, g, p, b = sim.material.view(), sim.grains.view(), sim.pairs.view(), sim.bonds.view()
+        w, c, out, n, npair = (sim.walls.view(), sim.wall_contacts.view(), sim._scratch,
+                               sim.grains.n, sim.pairs.m)
+        return {
+            "walls (grains_walls)": (lambda: grains_walls(0, n, sim.dt, m, g, w, c,
+                                                          out.f_wall, True), "grain"),
+            "pairs, moment law on": (lambda: pair_contacts(0, npair, sim.step, sim.dt, m, g, p,
+                                                           b, out, True, f.bonds, True),
+                                     "contact"),
+            "pairs, moment law off": (lambda: pair_contacts(0, npair, sim.step, sim.dt, m, g, p,
+                                                            b, out, False, f.bonds, True),
+                                      "contact"),
+            "leapfrog": (lambda: (leapfrog(0, n, sim.dt, sim.gravity, sim.damping, g,
+                                           f.gravity, f.damping, f.moments),
+                                  move_walls(sim.dt, w)), "grain"),
+            "neighbour test (max_displacement)": (lambda: max_displacement(g.pos,
+                                                                           sim._pos_ref),
+                                                  "grain"),
+        }
+
+    sim, advance = fresh()
+    t = time.perf_counter()
+    advance(steps)
+    step = (time.perf_counter() - t) / steps
+    n, npair, ncontact = sim.grains.n, sim.pairs.m, int(sim.pairs.active.sum())
+    times, units = {}, {}
+    for name in kernels(sim):
+        sim, _ = fresh()
+        call, units[name] = kernels(sim)[name]
+        call()  # compile
+        t = time.perf_counter()
+        for _ in range(steps):
+            call()
+        times[name] = (time.perf_counter() - t) / steps
+    items = dict(grain=n, contact=ncontact)
+    print(f"fixture {Path(path).name}: {n} grains, {npair} pairs, {ncontact} sphere contacts, "
+          f"{len(sim.bonds.area)} bonds, features {sim.features}; {steps} calls each, one "
+          "thread")
+    print(f"{'kernel':36s} {'us/step':>9s} {'ns per item':>16s} {'share':>7s}")
+    for name, t in times.items():
+        print(f"{name:36s} {1e6 * t:9.1f} {1e9 * t / items[units[name]]:8.1f} "
+              f"/{units[name]:7s} {t / step:7.1%}")
+    moment = times["pairs, moment law on"] - times["pairs, moment law off"]
+    print(f"{'  of which the moment law':36s} {1e6 * moment:9.1f} "
+          f"{1e9 * moment / ncontact:8.1f} /contact {moment / step:7.1%}")
+    print(f"{'whole step (step loop)':36s} {1e6 * step:9.1f} {1e9 * step / ncontact:8.1f} "
+          f"/contact {1.0:7.1%}")
+
+
 def yade_scene(path: Path):
     name = path.name.replace(".npz", ".yade.gz")
     for cand in (path.with_name(name), ROOT.parent / "shared" / "fixtures" / name):
@@ -133,8 +206,11 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--against", metavar="REF", help="A/B against this git commit")
     ap.add_argument("--rounds", type=int, default=5, help="A/B rounds (with --against)")
+    ap.add_argument("--profile", action="store_true", help="time each kernel of the step")
     args = ap.parse_args(argv)
     path = Path(args.fixture)
+    if args.profile:
+        return profile(path, args.steps)
     if args.against:
         return against(args.against, str(path.resolve()), args.steps, args.rounds)
 
