@@ -2,28 +2,47 @@
 import numpy as np
 import pytest
 
-from demcore.protocol.oedometer import STALL_CHECKS, stalled
+from demcore.protocol.oedometer import STALL_STEPS, stall_window, stalled
+
+#: the stall window at the paper's check interval of 500 steps
+WINDOW = stall_window(500)
 
 
 def test_slow_steady_approach_is_not_a_stall():
     """A servo closing 2 % of its error per check (slower than any seen) keeps gaining."""
-    errors = list(0.5 * 0.98 ** np.arange(3 * STALL_CHECKS))
-    assert not any(stalled(errors[:n]) for n in range(1, len(errors) + 1))
+    errors = list(0.5 * 0.98 ** np.arange(3 * WINDOW))
+    assert not any(stalled(errors[:n], WINDOW) for n in range(1, len(errors) + 1))
 
 
 def test_plateau_with_noise_is_a_stall():
     """A stress ratio the packing cannot pass: the error wanders about a plateau."""
     rng = np.random.default_rng(0)
-    errors = list(0.55 + 0.01 * rng.standard_normal(STALL_CHECKS + 20))
-    assert not stalled(errors[:STALL_CHECKS])  # too few checks to tell
-    assert stalled(errors)
+    errors = list(0.55 + 0.01 * rng.standard_normal(WINDOW + 20))
+    assert not stalled(errors[:WINDOW], WINDOW)  # too few checks to tell
+    assert stalled(errors, WINDOW)
+
+
+@pytest.mark.parametrize("interval", [100, 250, 500, 1000])
+def test_a_shorter_check_interval_gives_a_slow_servo_the_same_time(interval):
+    """The stall window is a time, STALL_STEPS of DEM steps, whatever the check interval:
+    a servo whose error falls by 1.5 % per 50 000 steps (just above the least gain that
+    counts, 1 % over the window) is never called stalled, sampled every 100 steps or every
+    1000. Counted in checks (100, as before), checks every 100 steps would have given it
+    10 000 steps, over which it gains 0.3 %: called stalled."""
+    window = stall_window(interval)
+    assert window * interval == STALL_STEPS
+    t = interval * np.arange(1, 4 * STALL_STEPS // interval)
+    errors = list(0.5 * 0.985 ** (t / STALL_STEPS))
+    assert not any(stalled(errors[:n], window) for n in range(1, len(errors) + 1))
+    assert any(stalled(errors[:n], 100) for n in range(1, len(errors) + 1)) == (interval < 500)
 
 
 def test_slow_top_servo_in_step_d_is_not_declared_out_of_reach():
     """Issue 11: step d of a 2T, 1 MPa preparation (60 grains, paper values, checks every 50
     steps) moves the top wall slowly from the growth's overcompressed packing (sigma_z ~ 2 MPa)
     to P_cementation = 10 kPa: the servo error gains less than 1 % per 100 checks for a while,
-    which the out-of-reach test of step h took for a stall ("no closer in the last 100 checks").
+    which the out-of-reach test of step h took for a stall ("no closer in the last 100
+    checks").
     With the lateral walls fixed any vertical stress is reachable, so d must converge."""
     from demcore.protocol.params import make_case
     from demcore.protocol.prepare import grow, initial_sample

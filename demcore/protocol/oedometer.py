@@ -28,14 +28,21 @@ from demcore.protocol.trackers import unbalanced_force
 #: checks at the paper's interval of 500 steps; a cap in steps, so a shorter check interval
 #: does not shorten the time a slow servo is given)
 MAX_STEPS = 2_500_000
-#: checks without progress toward a servo target (the sample static) after which the target
-#: is declared out of reach: a slow servo still gains every check, a flowing packing does not
-STALL_CHECKS = 100
-#: the least relative gain on the best servo error over STALL_CHECKS that counts as progress
+#: DEM steps without progress toward a servo target (the sample static) after which the
+#: target is declared out of reach: a slow servo still gains over them, a flowing packing
+#: does not (100 checks at the paper's interval; in steps, so a shorter check interval does
+#: not shorten the time a slow servo is given before it is called stalled)
+STALL_STEPS = 50_000
+#: the least relative gain on the best servo error over the window that counts as progress
 STALL_GAIN = 0.01
 
 
-def stalled(errors, window=STALL_CHECKS, gain=STALL_GAIN) -> bool:
+def stall_window(check_interval: int) -> int:
+    """The checks that span STALL_STEPS at this check interval [steps] (at least one)."""
+    return max(1, STALL_STEPS // check_interval)
+
+
+def stalled(errors, window, gain=STALL_GAIN) -> bool:
     """True when the best of the last ``window`` servo errors is no better, by the fraction
     ``gain``, than the best before them (``errors``: one per check, relative, >= 0)."""
     if len(errors) <= window:
@@ -145,7 +152,7 @@ class Oedometer:
         w = self.sim.walls
         return bool(w.servo[TOP] and w.servo[LATERAL])
 
-    def _out_of_reach(self, phase, steps) -> PhysicalStop:
+    def _out_of_reach(self, phase, steps, window) -> PhysicalStop:
         w = self.sim.walls
         sx, sz = w.stress(LATERAL), w.stress(TOP)
         fields = dict(phase=phase, steps=int(steps), sigma_z=float(sz), sigma_x=float(sx),
@@ -157,7 +164,8 @@ class Oedometer:
                           if w.servo[k])
         return PhysicalStop(
             f"phase '{phase}': the servo target is out of reach: {walls}, no closer in "
-            f"the last {STALL_CHECKS} checks ({steps} steps) while the sample is static "
+            f"the last {window} checks ({window * self.params.check_interval} steps; "
+            f"{steps} steps in the phase) while the sample is static "
             f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
             f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
             f"cannot be reached (MODEL.md §5 h)"
@@ -172,7 +180,7 @@ class Oedometer:
         p, sim = self.params, self.sim
         tol = p.tol_unbalanced if tol_unbalanced is None else tol_unbalanced
         start, t0 = sim.step, time.perf_counter()
-        errors = []
+        errors, window = [], stall_window(p.check_interval)
         checks = max(1, MAX_STEPS // p.check_interval)
         for check in range(1, checks + 1):
             self.advance(p.check_interval)
@@ -182,8 +190,8 @@ class Oedometer:
             if (ok and check >= min_checks) or check == cap:
                 break
             errors.append(self.servo_error())
-            if unb < tol and self.ratio_servo() and stalled(errors):
-                raise self._out_of_reach(phase, sim.step - start)
+            if unb < tol and self.ratio_servo() and stalled(errors, window):
+                raise self._out_of_reach(phase, sim.step - start, window)
         else:
             sx, sz = sim.walls.stress(LATERAL), sim.walls.stress(TOP)
             raise StateError(
