@@ -60,9 +60,13 @@ PRESETS = MappingProxyType({
     # seed-to-seed scatter of k0(xi) of 'paper' (13MB, 1 MPa, 200 grains), about 20x faster;
     # benchmarks/dissolution_knobs.py (3000 grains, 5 seeds): the servo gain following the
     # modulus with one check per increment halves the dissolution's steps and moves the final
-    # k0 by -0.0003, 4-8 % of the seed sd (docs/time_vs_error.md)
+    # k0 by -0.0003, 4-8 % of the seed sd; studies/check_interval.toml (3000 grains, 3 seeds):
+    # equilibrium checked every 100 steps instead of 500 takes 0.61-0.74 of the
+    # dissolution's steps and moves the final k0 by -0.0006 (13MB) and -0.0016 (2T) against a
+    # seed sd of 0.011 and 0.002-0.003 (docs/time_vs_error.md)
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
-                              "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus"}),
+                              "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus",
+                              "check_interval": 100}),
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
