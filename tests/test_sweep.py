@@ -281,3 +281,12 @@ def test_physical_stop_is_an_outcome_not_a_failure(tmp_path):
         assert entry["fields"] == {"phase": "h", "n_bond_intact": 3, "n_bond_f": 10}
     again = run_sweep(study, tmp_path, workers=0, runner=fake_runner, progress=False)
     assert set(again.stopped) == low and len(again.skipped) == 2
+
+
+@pytest.mark.parametrize("path", sorted(STUDIES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_study_file_loads(path):
+    """Each study in studies/ still reads with today's parameters and presets: a preset that
+    takes on a variant's value makes the variant add no case, which load_study refuses
+    (studies/check_interval.toml once `fast` checked every 100 steps itself)."""
+    study = load_study(path)
+    assert study.cases
