@@ -145,15 +145,15 @@ def profile(path, steps):
         m, g, p, b = sim.material.view(), sim.grains.view(), sim.pairs.view(), sim.bonds.view()
         w, c, out, n, npair = (sim.walls.view(), sim.wall_contacts.view(), sim._scratch,
                                sim.grains.n, sim.pairs.m)
+        def pairs(moments):
+            return lambda: pair_contacts(0, npair, sim.step, sim.dt, m, g, p, b, out, moments,
+                                         f.bonds, True)
+
         return {
             "walls (grains_walls)": (lambda: grains_walls(0, n, sim.dt, m, g, w, c,
                                                           out.f_wall, True), "grain"),
-            "pairs, moment law on": (lambda: pair_contacts(0, npair, sim.step, sim.dt, m, g, p,
-                                                           b, out, True, f.bonds, True),
-                                     "contact"),
-            "pairs, moment law off": (lambda: pair_contacts(0, npair, sim.step, sim.dt, m, g, p,
-                                                            b, out, False, f.bonds, True),
-                                      "contact"),
+            "pairs, moment law on": (pairs(True), "contact"),
+            "pairs, moment law off": (pairs(False), "contact"),
             "leapfrog": (lambda: (leapfrog(0, n, sim.dt, sim.gravity, sim.damping, g,
                                            f.gravity, f.damping, f.moments),
                                   move_walls(sim.dt, w)), "grain"),
@@ -168,7 +168,7 @@ def profile(path, steps):
     step = (time.perf_counter() - t) / steps
     n, npair, ncontact = sim.grains.n, sim.pairs.m, int(sim.pairs.active.sum())
     times, units = {}, {}
-    for name in kernels(sim):
+    for name in list(kernels(sim)):
         sim, _ = fresh()
         call, units[name] = kernels(sim)[name]
         call()  # compile

@@ -25,8 +25,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-PHASES = ("c", "d", "e", "g", "h")
+from bench_study import PHASES  # noqa: E402  (c, d, e, g, h, dissolution)
 
 
 def steps(run) -> dict:
@@ -81,7 +82,7 @@ def main(argv=None):
             _, m_off, sd = summary([off[s][0] for s in both])
             print(f"| {variant} | {case} | {n} | {m_on:.4f} | {m_off:.4f} | {diff:+.4f} | "
                   f"{half:.4f} | {sd:.4f} |")
-            phases = [ph for ph in (*PHASES, "dissolution") if ph in off[both[0]][1]]
+            phases = [ph for ph in PHASES if ph in off[both[0]][1]]
             mean = {side: {ph: np.mean([runs_[s][1][ph] for s in both]) for ph in phases}
                     for side, runs_ in (("on", on), ("off", off))}
             cost.append((variant, case, len(both), phases, mean))

@@ -152,8 +152,9 @@ class Oedometer:
         w = self.sim.walls
         return bool(w.servo[TOP] and w.servo[LATERAL])
 
-    def _out_of_reach(self, phase, steps, window) -> PhysicalStop:
-        w = self.sim.walls
+    def _out_of_reach(self, phase, steps) -> PhysicalStop:
+        w, interval = self.sim.walls, self.params.check_interval
+        window = stall_window(interval)
         sx, sz = w.stress(LATERAL), w.stress(TOP)
         fields = dict(phase=phase, steps=int(steps), sigma_z=float(sz), sigma_x=float(sx),
                       target_z=float(w.target[TOP]), target_x=float(w.target[LATERAL]),
@@ -164,7 +165,7 @@ class Oedometer:
                           if w.servo[k])
         return PhysicalStop(
             f"phase '{phase}': the servo target is out of reach: {walls}, no closer in "
-            f"the last {window} checks ({window * self.params.check_interval} steps; "
+            f"the last {window} checks ({window * interval} steps; "
             f"{steps} steps in the phase) while the sample is static "
             f"(the walls move, the grains follow). The packing holds sigma_x/sigma_z = "
             f"{sx / sz:.3f} at most here: a k0_init beyond its active or passive limit "
@@ -191,7 +192,7 @@ class Oedometer:
                 break
             errors.append(self.servo_error())
             if unb < tol and self.ratio_servo() and stalled(errors, window):
-                raise self._out_of_reach(phase, sim.step - start, window)
+                raise self._out_of_reach(phase, sim.step - start)
         else:
             sx, sz = sim.walls.stress(LATERAL), sim.walls.stress(TOP)
             raise StateError(
