@@ -63,10 +63,13 @@ PRESETS = MappingProxyType({
     # k0 by -0.0003, 4-8 % of the seed sd; studies/check_interval.toml (3000 grains, 3 seeds):
     # equilibrium checked every 100 steps instead of 500 takes 0.61-0.74 of the
     # dissolution's steps and moves the final k0 by -0.0006 (13MB) and -0.0016 (2T) against a
-    # seed sd of 0.011 and 0.002-0.003 (docs/time_vs_error.md)
+    # seed sd of 0.011 and 0.002-0.003; studies/vmax.toml (3000 grains, 10 MPa, 3 seeds):
+    # the walls' speed limits 4x take 0.25 of the steps of g, h and the dissolution at
+    # 10 MPa, where the top wall's limit sets the pace, and move the final k0 by +0.0004
+    # against a seed sd of 0.0063 (docs/time_vs_error.md)
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
                               "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus",
-                              "check_interval": 100}),
+                              "check_interval": 100, "vmax_top": 2e-4, "vmax_lateral": 8e-5}),
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
