@@ -158,10 +158,12 @@ def report(args):
               + f"; predicted computing time {cost / 3600:.2f} h, "
               f"{wall / 60:.0f} min wall on {args.workers} workers."]
     start, end = measured_wall(tasks)
-    done = sum(t[0] == "dissolution" for t in tasks)
-    whole = done == len(study.cases)
+    states = [c.get("state") for c in status.get("cases", {}).values()]
+    done, stopped = states.count("complete"), states.count("stopped")
+    whole = done + stopped == len(study.cases)
     lines += ["", f"Measured wall time of this folder's sweep: {(end - start) / 60:.1f} min for "
-              f"{done} of {len(study.cases)} cases"
+              f"{done + stopped} of {len(study.cases)} cases ended ({done} complete, {stopped} "
+              "stopped: a physical outcome)"
               + (" (the whole grid)." if whole else " (not the whole grid).")]
     text = "\n".join(lines)
     print(text)
