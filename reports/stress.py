@@ -79,14 +79,17 @@ def mohr(runs, phi):
 
 
 def failure_table(runs, phi):
-    """Per case: k0 and the cohesion c_min the state needs at the start and the end, and the
-    first xi at which the path k0(xi) reaches the cohesionless envelope."""
+    """Per case: its status, k0 and the cohesion c_min the state needs at the start and the
+    last recorded state (the end of the dissolution only where the status is complete), and
+    the first xi at which the path k0(xi) reaches the cohesionless envelope."""
     caption = (f"Mohr-Coulomb check of every case with phi = {math.degrees(phi):.1f} deg "
                "(theory.failure): the cohesion c_min the oedometric state needs to stay inside "
                "the envelope at the start and at the end of the dissolution (0: inside the "
                "cohesionless envelope), whether the end state fails without cohesion, and the "
-               "first xi at which k0(xi) reaches the cohesionless envelope ('-': never).")
-    header = ("case", "k0 start", "k0 end", "c_min start [kPa]", "c_min end [kPa]",
+               "first xi at which k0(xi) reaches the cohesionless envelope ('-': never). 'end' "
+               "is the last recorded state: the end of the dissolution only for a complete "
+               "case.")
+    header = ("case", "status", "k0 start", "k0 end", "c_min start [kPa]", "c_min end [kPa]",
               "fails at end (c = 0)", "first failure xi (c = 0)")
     rows = []
     for run in runs:
@@ -99,7 +102,7 @@ def failure_table(runs, phi):
         k0, sigma_z, xi = k0[ok], sigma_z[ok], xi[ok]
         need = [_cohesion_needed(sigma_z[i], k0[i], phi) / 1e3 for i in (0, -1)]
         first = first_failure_xi(xi, k0, sigma_z, phi)
-        rows.append((label(run), f"{k0[0]:.3f}", f"{k0[-1]:.3f}", f"{need[0]:.1f}",
+        rows.append((label(run), str(run.data["status"].item()), f"{k0[0]:.3f}", f"{k0[-1]:.3f}", f"{need[0]:.1f}",
                      f"{need[1]:.1f}", "yes" if is_failed(sigma_z[-1], k0[-1], phi) else "no",
                      "-" if math.isnan(first) else f"{first:.3f}"))
     return Table("failure", f"{caption} Cases: {describe(runs)}.", header, rows)

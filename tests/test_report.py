@@ -60,6 +60,11 @@ def test_report_of_a_small_sweep_has_every_figure(tmp_path):
         assert f'<table id="{table}">' in page and (report / f"{table}.csv").stat().st_size > 0
     rows = (report / "preparation_bonds.csv").read_text().splitlines()
     assert len(rows) == 1 + 10 and rows[1].endswith(",400,390,380,20,5.0")
+    # the failure table's 'k0 end' of the case still running is its last state: it says so
+    failure = (report / "failure.csv").read_text().splitlines()
+    assert failure[0].startswith("case,status,k0 start,k0 end")
+    states = [row.split('"')[2].split(",")[1] for row in failure[1:]]
+    assert sorted(states) == ["complete"] * 9 + ["running"]
     assert page.count("<tr><td>") >= 3 * 10 + 7  # three tables and the case list
 
 
