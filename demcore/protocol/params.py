@@ -66,7 +66,8 @@ PRESETS = MappingProxyType({
     # seed sd of 0.011 and 0.002-0.003; studies/vmax.toml (3000 grains, 10 MPa, 3 seeds):
     # the walls' speed limits 4x take 0.25 of the steps of g, h and the dissolution at
     # 10 MPa, where the top wall's limit sets the pace, and move the final k0 by +0.0004
-    # against a seed sd of 0.0063 (docs/time_vs_error.md)
+    # against a seed sd of 0.0063 (2T from 1.5, studies/vmax_2T.toml: +0.012 +- 0.053, seed
+    # sd 0.010; the 160-case grid: -0.002 against the grid at 1x; docs/time_vs_error.md)
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
                               "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus",
                               "check_interval": 100, "vmax_top": 2e-4, "vmax_lateral": 8e-5}),
