@@ -1,5 +1,6 @@
 """Tests of reports: the report of a small synthetic sweep has every figure, non-empty (PNG
 and PDF), linked from report.html with its caption; missing cases give placeholders."""
+import csv
 import json
 import re
 
@@ -61,10 +62,9 @@ def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     rows = (report / "preparation_bonds.csv").read_text().splitlines()
     assert len(rows) == 1 + 10 and rows[1].endswith(",400,390,380,20,5.0")
     # the failure table's 'k0 end' of the case still running is its last state: it says so
-    failure = (report / "failure.csv").read_text().splitlines()
-    assert failure[0].startswith("case,status,k0 start,k0 end")
-    states = [row.split('"')[2].split(",")[1] for row in failure[1:]]
-    assert sorted(states) == ["complete"] * 9 + ["running"]
+    with open(report / "failure.csv", newline="") as f:
+        failure = list(csv.DictReader(f))
+    assert sorted(row["status"] for row in failure) == ["complete"] * 9 + ["running"]
     assert page.count("<tr><td>") >= 3 * 10 + 7  # three tables and the case list
 
 
