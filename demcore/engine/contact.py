@@ -128,10 +128,10 @@ def _transport_axes(o0, o1, o2, n0, n1, n2, w1, w2, dt):
 
 
 @njit(inline="always")
-def _relative_velocity(n0, n1, n2, dist, r1, r2, v1, v2, w1, w2):
+def _relative_velocity(n0, n1, n2, alpha, r1, r2, v1, v2, w1, w2):
     """Velocity of grain 2 relative to grain 1 at the contact, YADE's ratcheting-free form
-    (R_1+R_2)/|d| (v_2 - v_1) - (R_2 w_2 + R_1 w_1) x n (v, w: 3-tuples [m/s], [rad/s])."""
-    alpha = (r1 + r2) / dist
+    alpha (v_2 - v_1) - (R_2 w_2 + R_1 w_1) x n, alpha = (R_1+R_2)/|d| (v, w: 3-tuples
+    [m/s], [rad/s])."""
     rw = cross(r2 * w2[0] + r1 * w1[0], r2 * w2[1] + r1 * w1[1], r2 * w2[2] + r1 * w1[2],
                n0, n1, n2)
     return (alpha * (v2[0] - v1[0]) - rw[0], alpha * (v2[1] - v1[1]) - rw[1],
@@ -184,8 +184,9 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds, scatter):
             _pair_birth(k, i, j, step, m, g, p)
         # geometry
         dist = math.sqrt(dist2)
+        inv_dist = 1.0 / dist
         u = rsum - dist
-        n0, n1, n2 = dx / dist, dy / dist, dz / dist
+        n0, n1, n2 = dx * inv_dist, dy * inv_dist, dz * inv_dist
         w1, w2 = row3(angvel, i), row3(angvel, j)
         if new:
             f0 = f1 = f2 = 0.0
@@ -194,8 +195,8 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds, scatter):
                                                      n0, n1, n2, w1, w2, dt)
             f0, f1, f2 = _transport(fs[k, 0], fs[k, 1], fs[k, 2], ax, ay, az, tx, ty, tz)
         normal[k, 0], normal[k, 1], normal[k, 2] = n0, n1, n2
-        vx, vy, vz = _relative_velocity(n0, n1, n2, dist, r1, r2, row3(vel, i), row3(vel, j),
-                                        w1, w2)
+        vx, vy, vz = _relative_velocity(n0, n1, n2, rsum * inv_dist, r1, r2, row3(vel, i),
+                                        row3(vel, j), w1, w2)
         # law: normal force, tension limit (erases the contact)
         f_n = kn[k] * u
         bk = p.bond[k] if bonds else -1

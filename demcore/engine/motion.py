@@ -58,14 +58,15 @@ def leapfrog(lo, hi, dt, gravity, damping, g, use_gravity, damped, rotate):
     force, torque, mass, inertia = g.force, g.torque, g.mass, g.inertia
     bad = 0
     for gi in range(lo, hi):
+        inv_mass, inv_inertia = 1.0 / mass[gi], 1.0 / inertia[gi]
         for c in range(3):
-            a = force[gi, c] / mass[gi]
+            a = force[gi, c] * inv_mass
             if use_gravity:
                 a += gravity[c]
             if damped:
                 a = _damp(a, vel[gi, c], damping, dt)
             vel[gi, c] += dt * a
-            al = torque[gi, c] / inertia[gi]
+            al = torque[gi, c] * inv_inertia
             if damped:
                 al = _damp(al, angvel[gi, c], damping, dt)
             angvel[gi, c] += dt * al

@@ -94,5 +94,5 @@ def rotate_orientation(ori, k, wx, wy, wz, dt):
         half = 0.5 * wn * dt
         s = math.sin(half) / wn
         q0, q1, q2, q3 = qmul(math.cos(half), s * wx, s * wy, s * wz, q0, q1, q2, q3)
-    qn = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    ori[k, 0], ori[k, 1], ori[k, 2], ori[k, 3] = q0 / qn, q1 / qn, q2 / qn, q3 / qn
+    inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    ori[k, 0], ori[k, 1], ori[k, 2], ori[k, 3] = q0 * inv, q1 * inv, q2 * inv, q3 * inv
