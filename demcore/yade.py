@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from demcore.engine.rotations import reference_orientation
 from demcore.engine.simulation import Simulation
 from demcore.engine.state import Material
 from demcore.errors import StateError
@@ -94,7 +95,8 @@ def simulation_from_state(meta: dict, st: dict) -> Simulation:
     for name in ("kn", "ks", "kr", "ktw"):
         getattr(p, name)[:] = st["c_" + name][k]
     p.tan_phi[:] = st["c_tangensOfFrictionAngle"][k]
-    p.q1_0[:], p.q2_0[:] = st["c_initialOrientation1"][k], st["c_initialOrientation2"][k]
+    p.q_ref[:] = np.stack(reference_orientation.py_func(st["c_initialOrientation1"][k].T,
+                                                        st["c_initialOrientation2"][k].T), 1)
     p.twist[:], p.bending[:] = st["c_twist"][k], st["c_bending"][k]
     bonded = st["c_bonded"][k]
     bonds = Bonds.new(p.i[bonded], p.j[bonded], st["c_normalAdhesion"][k][bonded] / meta["sigma_n"])

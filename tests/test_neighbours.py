@@ -208,7 +208,7 @@ def _contacts(sim):
     p = sim.pairs
     k = np.flatnonzero(p.active)
     return (p.i[k], p.j[k], p.born[k], p.fn[k], p.fs[k], p.normal[k], p.twist[k],
-            p.bending[k], p.q1_0[k], p.q2_0[k], p.bond[k], p.kn[k])
+            p.bending[k], p.q_ref[k], p.bond[k], p.kn[k])
 
 
 def test_skin_does_not_change_the_trajectory():

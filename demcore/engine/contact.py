@@ -44,7 +44,8 @@ import numpy as np
 from numba import prange
 
 from demcore.engine.jit import chunks, njit
-from demcore.engine.rotations import cross, relative_rotation, row3, row4
+from demcore.engine.rotations import (cross, reference_orientation, relative_rotation, row3,
+                                      row4)
 from demcore.engine.state import BROKEN_SHEAR, BROKEN_TENSION
 
 
@@ -112,9 +113,9 @@ def _pair_birth(k, i, j, step, m, g, p):
     p.kn[k], p.ks[k], p.kr[k], p.ktw[k] = pair_stiffness(g.radius[i], g.radius[j], m.young,
                                                          m.ks_ratio, m.alpha_b, m.alpha_t)
     p.tan_phi[k] = m.mu
+    q = reference_orientation(row4(g.ori, i), row4(g.ori, j))
     for c in range(4):
-        p.q1_0[k, c] = g.ori[i, c]
-        p.q2_0[k, c] = g.ori[j, c]
+        p.q_ref[k, c] = q[c]
     p.bond[k] = -1
 
 
@@ -235,8 +236,7 @@ def pair_contacts(lo, hi, step, dt, m, g, p, b, out, moments, bonds, scatter):
         arm1, arm2 = -(r1 - 0.5 * u), -(r2 - 0.5 * u)
         mx = my = mz = 0.0
         if moments:
-            th = relative_rotation(row4(ori, i), row4(ori, j), row4(p.q1_0, k),
-                                   row4(p.q2_0, k))
+            th = relative_rotation(row4(ori, i), row4(ori, j), row4(p.q_ref, k))
             tw, b0, b1, b2, mx, my, mz = _moments(th, n0, n1, n2, p.ktw[k], p.kr[k])
             p.twist[k] = tw
             p.bending[k, 0], p.bending[k, 1], p.bending[k, 2] = b0, b1, b2

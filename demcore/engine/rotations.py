@@ -36,8 +36,18 @@ def qmul(a0, a1, a2, a3, b0, b1, b2, b3):
 
 
 @njit(inline="always")
-def relative_rotation(q1, q2, q1_0, q2_0):
-    r"""Rotation vector Theta [rad] of delta = (q1 q1_0*)(q2_0 q2*) (YADE_SPEC §1.5).
+def reference_orientation(q1_0, q2_0):
+    """q_ref = q1_0* q2_0, the relative orientation of a contact's grains at its creation
+    (q1_0, q2_0: their orientations then, 4-tuples, or columns of arrays)."""
+    return qmul(q1_0[0], -q1_0[1], -q1_0[2], -q1_0[3], q2_0[0], q2_0[1], q2_0[2], q2_0[3])
+
+
+@njit(inline="always")
+def relative_rotation(q1, q2, q_ref):
+    r"""Rotation vector Theta [rad] of delta = (q1 q1_0*)(q2_0 q2*) (YADE_SPEC §1.5), evaluated
+    as q1 q_ref q2* with q_ref = q1_0* q2_0 (:func:`reference_orientation`, stored at the
+    contact's creation): two quaternion products per step instead of YADE's three, the same
+    value to round-off.
 
     Quaternions are 4-tuples or rows. Axis-angle as Eigen 3.4: angle = 2 atan2(|v|, |w|) in
     [0, pi], axis = sign(w) v/|v| (w = 0 counts as positive); zero when |v| = 0. To first
@@ -53,9 +63,8 @@ def relative_rotation(q1, q2, q1_0, q2_0):
     (left out: t^8/9 < 1.2e-17 relative, below round-off), with no square root and no atan2,
     which took most of the moment law's time.
     """
-    a = qmul(q1[0], q1[1], q1[2], q1[3], q1_0[0], -q1_0[1], -q1_0[2], -q1_0[3])
-    b = qmul(q2_0[0], q2_0[1], q2_0[2], q2_0[3], q2[0], -q2[1], -q2[2], -q2[3])
-    w, x, y, z = qmul(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3])
+    a = qmul(q1[0], q1[1], q1[2], q1[3], q_ref[0], q_ref[1], q_ref[2], q_ref[3])
+    w, x, y, z = qmul(a[0], a[1], a[2], a[3], q2[0], -q2[1], -q2[2], -q2[3])
     v2 = x * x + y * y + z * z
     if v2 <= 1e-4 * (w * w):
         t2 = v2 / (w * w)

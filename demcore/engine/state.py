@@ -172,7 +172,8 @@ class Pairs(Table):
     active (M,) int8; born (M,) int64 step of creation; normal (M, 3) unit, from i to j;
     un (M,) [m] overlap (positive in compression); fn (M,) [N] normal force (compression
     positive); fs (M, 3) [N] shear force on j; kn, ks (M,) [N/m]; kr, ktw (M,) [N m/rad];
-    tan_phi (M,) [-]; q1_0, q2_0 (M, 4): orientations at creation; twist (M,) [rad] and
+    tan_phi (M,) [-]; q_ref (M, 4): q_1,0* q_2,0 of the grains' orientations q_1,0, q_2,0 at
+    creation (``rotations.reference_orientation``); twist (M,) [rad] and
     bending (M, 3) [rad]: relative rotations since creation; bond (M,) int32: index into
     :class:`Bonds`, -1 if the contact carries no bond.
     """
@@ -190,8 +191,7 @@ class Pairs(Table):
     kr: np.ndarray
     ktw: np.ndarray
     tan_phi: np.ndarray
-    q1_0: np.ndarray
-    q2_0: np.ndarray
+    q_ref: np.ndarray
     twist: np.ndarray
     bending: np.ndarray
     bond: np.ndarray
@@ -201,7 +201,7 @@ class Pairs(Table):
         z = lambda *s: np.zeros((m, *s))  # noqa: E731
         return cls(np.zeros(m, np.int32), np.zeros(m, np.int32), np.zeros(m, np.int8),
                    np.zeros(m, np.int64), z(3), z(), z(), z(3), z(), z(), z(), z(), z(),
-                   z(4), z(4), z(), z(3), np.full(m, -1, np.int32))
+                   z(4), z(), z(3), np.full(m, -1, np.int32))
 
     @property
     def m(self) -> int:
