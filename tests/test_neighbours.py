@@ -260,3 +260,26 @@ def test_no_contact_missed_at_an_exact_tie():
     assert loose.pairs.born[loose.pairs.active == 1].tolist() == [4096]
     np.testing.assert_array_equal(tight.pairs.born[tight.pairs.active == 1], [4096])
     np.testing.assert_array_equal(tight.grains.angvel, loose.grains.angvel)
+
+
+def test_growth_skin_does_not_change_step_c():
+    """Step c (60 grains growing from R/100) with the growth's skin at 0.1 r_mean (the dense
+    phases' value) and at 0.8 (the default, for speed): the grown packing is the same bit
+    for bit (positions, spins, orientations, every contact's force), the larger skin needs
+    fewer rebuilds, and the dense phases get their own skin back."""
+    from demcore.protocol.params import make_case
+    from demcore.protocol.prepare import grow, initial_sample
+
+    grown = {}
+    for factor in (0.1, 0.8):
+        p = make_case("2T", 1e6, 0.7, grains=60, growth_skin_factor=factor)
+        oedo = initial_sample(p, np.random.default_rng(p.seed))
+        calls = _count_rebuilds(oedo.sim)
+        grow(oedo)
+        assert oedo.sim.skin == p.skin
+        grown[factor] = oedo.sim, calls[0]
+    (a, n_small), (b, n_large) = grown[0.1], grown[0.8]
+    assert n_large < n_small
+    for name in ("pos", "vel", "angvel", "ori", "radius", "force", "torque"):
+        assert np.array_equal(getattr(a.grains, name), getattr(b.grains, name)), name
+    assert all(np.array_equal(x, y) for x, y in zip(_contacts(a), _contacts(b)))

@@ -178,6 +178,12 @@ class Simulation:
         self._scratch = Scratch(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
                                 np.zeros((g.n, 6, 3)))
 
+    def set_skin(self, skin: float):
+        """A new Verlet skin [m], with the list rebuilt for it (the displacement allowed is
+        measured from this rebuild). The trajectory does not depend on the skin."""
+        self.skin = float(skin)
+        self._rebuild()
+
     def _max_move(self) -> float:
         """Displacement [m] allowed before the list must be rebuilt (half skin - growth)."""
         return 0.5 * self.skin - float(np.max(self.grains.radius - self._radius_ref, initial=0))

@@ -181,7 +181,10 @@ class CaseParams:
     Integration (§3, §4): ``dt_factor`` [-] in dt = dt_factor min(R) / sqrt(E/rho);
     ``shear_form`` 'incremental' (YADE: F_s += -Ks du_s) or 'total' (F_s = Ks Delta_s);
     ``stiffness_interval`` [steps] between contact-stiffness updates; ``skin_factor`` [-]
-    neighbour skin over r_mean (a speed knob: it does not change the physics).
+    neighbour skin over r_mean, ``growth_skin_factor`` [-] the same during step c (speed
+    knobs: the trajectory is the same bit for bit whatever the skin; a gas of growing
+    grains rebuilds its list every few dozen steps with the dense phases' skin: at 3000
+    grains step c took 43.7 s with 0.1, 21.3 s with 0.4, 16.2 s with 0.8, 17.1 s with 1.6).
 
     Equilibrium (§4, §6): ``tol_unbalanced`` [-]; ``tol_pressure`` [-] relative;
     ``check_interval`` [steps]; ``min_checks`` [-] checks before equilibrium may be declared;
@@ -238,6 +241,8 @@ class CaseParams:
     shear_form: str = _param("", SHEAR_FORMS, str, "incremental")
     stiffness_interval: int = _param("steps", _COUNT, int, 100, acts="f")
     skin_factor: float = _param("", _Range(0.0, 10.0, True, why="a speed knob"), default=0.1)
+    growth_skin_factor: float = _param("", _Range(0.0, 10.0, True, why="a speed knob"),
+                                       default=0.8, older=0.1)
     tol_unbalanced: float = _param("", _TOL, default=0.01)
     tol_pressure: float = _param("", _TOL, default=0.01)
     check_interval: int = _param("steps", _COUNT, int, 500)
@@ -301,6 +306,11 @@ class CaseParams:
     def skin(self):
         """Neighbour-list skin [m]: ``skin_factor * r_mean`` (speed only, not physics)."""
         return self.skin_factor * self.r_mean
+
+    @property
+    def growth_skin(self):
+        """Neighbour-list skin [m] of step c: ``growth_skin_factor * r_mean`` (speed only)."""
+        return self.growth_skin_factor * self.r_mean
 
     def dA_schedule(self, fraction_broken):
         r"""Bond-surface decrement dA [m^2] of one dissolution increment (MODEL.md §6).

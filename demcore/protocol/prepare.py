@@ -57,10 +57,12 @@ def initial_sample(params: CaseParams, rng) -> Oedometer:
 
 
 def grow(oedo: Oedometer, progress=None) -> dict:
-    """Step c: radius expansion in n_ic rounds (each when the unbalanced force allows)."""
+    """Step c: radius expansion in n_ic rounds (each when the unbalanced force allows), with
+    the neighbour skin of the growth (``growth_skin``; the dense phases' ``skin`` after)."""
     p, sim = oedo.params, oedo.sim
     g = sim.grains
     start, t0 = sim.step, time.perf_counter()
+    sim.set_skin(p.growth_skin)
     k = 1
     while k < p.n_ic:
         sim.run(p.growth_interval)
@@ -74,6 +76,7 @@ def grow(oedo: Oedometer, progress=None) -> dict:
             oedo.set_timestep(p.young_cemented)
         if progress is not None:
             progress("c growth", k, unb)
+    sim.set_skin(p.skin)
     return dict(phase="c", steps=sim.step - start, wall_time=time.perf_counter() - t0,
                 unbalanced=unbalanced_force(sim))
 
