@@ -88,6 +88,7 @@ BAD = {
     "mu_ic": [-0.05], "growth_interval": [0], "growth_unbalanced": [0.0], "damping_ic": [1.0],
     "damping": [-0.1, 1.0], "p_cementation_ratio": [0.0, 1.5], "dt_factor": [0.0, 1.2, -0.6],
     "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
+    "growth_skin_factor": [0.0, 11.0],
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
     "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "area_sampling": ["grids", 1], "local_preparation": ["cement", None], "servo_kp": [0.0], "servo_scaling": ["stiffness", 1], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
