@@ -662,6 +662,24 @@ def test_cached_kernels_compute_what_the_current_sources_say(cache_runs):
             f"cache? (remove demcore/__pycache__)")
 
 
+def test_grains_own_their_positions_and_radii():
+    """Grains.from_positions copies its arrays: the engine moves and grows the grains in
+    place, and two simulations built from one positions array used to step the same
+    memory (a one-thread run beside a two-thread one saw each other's motion). A grain
+    moving at 1 m/s for 100 steps of 1e-7 s moves by 1e-5 m in its own simulation only."""
+    pos = np.array([[5e-4, 5e-4, 5e-4], [1e-3, 1e-3, 1e-3]])
+    radius = np.full(2, 1e-4)
+    box = Walls.box((0, 0, 0), (2e-3, 2e-3, 2e-3), young=1e9)
+    sims = [Simulation(Grains.from_positions(pos, radius, 2650.0), box, Material(young=1e9),
+                       1e-7) for _ in range(2)]
+    sims[0].grains.vel[0] = (1.0, 0.0, 0.0)
+    sims[0].run(100)
+    assert sims[0].grains.pos[0, 0] == pytest.approx(5e-4 + 1e-5, rel=1e-9)
+    assert np.array_equal(sims[1].grains.pos, pos) and pos[0, 0] == 5e-4
+    sims[0].grains.radius[:] *= 1.1
+    assert np.array_equal(sims[1].grains.radius, radius) and radius[0] == 1e-4
+
+
 # ------------------------------------------------------------------------ thread counts
 def test_one_thread_and_two_give_the_same_bits():
     """One thread runs the serial kernels, which add each contact's force onto its grains as

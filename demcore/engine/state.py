@@ -93,9 +93,10 @@ class Grains(Table):
 
     @classmethod
     def from_positions(cls, pos, radius, density):
-        """Grains at rest with identity orientation; density [kg/m^3]."""
-        pos = np.ascontiguousarray(pos, dtype=np.float64)
-        radius = np.ascontiguousarray(radius, dtype=np.float64)
+        """Grains at rest with identity orientation; density [kg/m^3]. The grains own copies
+        of pos and radius: the simulation moves and grows them in place."""
+        pos = np.array(pos, dtype=np.float64, order="C")
+        radius = np.array(radius, dtype=np.float64, order="C")
         n = len(radius)
         mass = 4.0 / 3.0 * np.pi * radius**3 * density
         ori = np.zeros((n, 4))
