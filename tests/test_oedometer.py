@@ -59,6 +59,26 @@ def test_slow_top_servo_in_step_d_is_not_declared_out_of_reach():
     assert abs(record["sigma_z"] / p.p_cementation - 1.0) < p.tol_pressure
 
 
+def test_step_d_has_its_own_servo_gain():
+    """``servo_kp_d`` acts in step d only: the top wall reaches P_cementation (within
+    tol_pressure) in fewer steps with ten times the gain, from the same grown packing (c
+    the same number of steps), and the servo has servo_kp again when d is done (g and h use
+    it). 2T, 1 MPa, 60 grains, fast."""
+    from demcore.protocol.params import make_case
+    from demcore.protocol.prepare import skeleton
+
+    runs = {}
+    for gain in (None, 1e-7):
+        p = make_case("2T", 1e6, 0.7, grains=60, preset="fast", servo_kp_d=gain)
+        oedo, _, record = skeleton(p)
+        c, d = (next(r for r in record["phases"] if r["phase"] == name) for name in "cd")
+        assert abs(d["sigma_z"] / p.p_cementation - 1.0) < p.tol_pressure
+        assert oedo.sim.kp == p.servo_kp
+        runs[gain] = c["steps"], d["steps"]
+    assert p.servo_kp == 1e-8 and runs[None][0] == runs[1e-7][0]
+    assert runs[1e-7][1] < runs[None][1], runs
+
+
 def test_a_wall_contact_keeps_the_modulus_it_was_made_with():
     """The stiffness update gives a wall contact the kn a new contact gets at that moment
     (grain side: the modulus of new contacts; wall side: the walls'). In the local model the

@@ -192,7 +192,11 @@ class CaseParams:
     whatever the test says (0: none; the authors' script: 30).
     Walls: ``wall_approach`` 'close_in' (MODEL.md §5: a servo wall travels from the box edge)
     or 'place' (the authors' script: while it feels no force it is placed on the packing).
-    Servo (§2): ``servo_kp`` [m/N]; ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt;
+    Servo (§2): ``servo_kp`` [m/N]; ``servo_kp_d`` [m/N] the top servo's gain in step d only
+    (None: servo_kp; a speed knob: after c the packing is barely in contact, the wall closes
+    in at kp (P_cementation - sigma_z) A / dt, and d takes steps in inverse proportion to
+    P_cementation: 393 000 at 1 kPa for 2T at 3000 grains with 1e-8, 95 000 with 1e-7);
+    ``vmax_top``, ``vmax_lateral`` [-], v_max = factor R_mean/dt;
     ``servo_scaling`` 'fixed' (kp = servo_kp throughout: the paper, YADE's scripts) or
     'modulus' (in the dissolution kp = servo_kp E_cem / E_m, E_m the mean contact modulus of
     the stiffness model: the top wall's stiffness K scales with E_m for a linear contact law
@@ -250,6 +254,7 @@ class CaseParams:
     equilibrium_cap: int = _param("", _Range(0, 10**6), int, 0, acts="dissolution")
     wall_approach: str = _param("", WALL_APPROACHES, str, "close_in")
     servo_kp: float = _param("m/N", _SMALL, default=1e-9)
+    servo_kp_d: float | None = _param("m/N", _SMALL, default=None, older="none")
     servo_scaling: str = _param("", SERVO_SCALINGS, str, "fixed", acts="dissolution",
                                 older="fixed")
     vmax_top: float = _param("", _SMALL, default=5e-5)

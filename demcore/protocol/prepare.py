@@ -114,10 +114,12 @@ def skeleton(params: CaseParams, progress=None) -> tuple[Oedometer, np.random.Ge
     sim = oedo.sim
     record = {"phases": [grow(oedo, progress)]}
     record["after_c"] = _state(oedo)
-    # d: gravity, top servo to P_cementation
+    # d: gravity, top servo to P_cementation (with its own gain, if set)
     sim.gravity[:] = (0.0, 0.0, -p.gravity)
     oedo.servo(TOP, p.p_cementation)
+    sim.kp = p.servo_kp if p.servo_kp_d is None else p.servo_kp_d
     record["phases"].append(oedo.equilibrate("d", progress=progress))
+    sim.kp = p.servo_kp
     record["after_d"] = _state(oedo)
     # e: friction and moments on, contacts reset, at rest, damping from here on p.damping
     sim.material = Material(young=p.young_cemented, ks_ratio=p.ks_ratio, alpha_b=p.alpha_b,
