@@ -263,3 +263,19 @@ def test_a_file_older_than_a_parameter_reads_with_the_value_it_meant():
     del attrs["servo_kp"]
     with pytest.raises(ParameterError, match=r"lack the parameters \['servo_kp'\]"):
         CaseParams.from_attrs(attrs)
+
+
+def test_a_sample_older_than_a_parameter_matches_the_case_it_was_made_for():
+    """check_sample compares a prepared sample's stored parameters with the case's: one the
+    sample lacks (added after it was written) counts at the value such files meant, so a
+    sample made before servo_kp_d existed still matches a case without it, and one made
+    before growth_skin_factor (0.1 then) matches 0.1 and differs from 0.8, naming it."""
+    p = make_case("2T", 1e6, 0.7, grains=60, preset="fast")
+    stored = p.to_attrs()
+    del stored["servo_kp_d"], stored["growth_skin_factor"]
+    assert make_case("2T", 1e6, 0.7, grains=60, preset="fast",
+                     growth_skin_factor=0.1).first_difference(stored) is None
+    assert p.first_difference(stored) == ("growth_skin_factor", 0.1, 0.8)
+    assert make_case("2T", 1e6, 0.7, grains=60, preset="fast", servo_kp_d=1e-7,
+                     growth_skin_factor=0.1).first_difference(stored) == (
+        "servo_kp_d", "none", 1e-7)

@@ -384,20 +384,27 @@ class CaseParams:
         """The first parameter acting up to ``stage`` in which the stored parameters ``attrs``
         (``to_attrs`` of the case a state was made for) differ from this case, as
         ``(name, theirs, ours)``; None if they agree. ``allowed`` may differ: a prepared
-        sample may be dissolved under another stiffness model (MODEL.md §6)."""
+        sample may be dissolved under another stiffness model (MODEL.md §6). A parameter the
+        stored ones lack takes the value such files meant (:meth:`with_older`)."""
+        attrs = self.with_older(attrs)
         for name, value in self.stage_key(stage).items():
             if name not in allowed and attrs.get(name) != value:
                 return name, attrs.get(name), value
         return None
 
     @classmethod
+    def with_older(cls, attrs):
+        """Stored parameters ``attrs`` with each parameter added after they were written (a
+        field's ``older``) at the value such files meant."""
+        return {**{f.name: f.metadata["older"] for f in dataclasses.fields(cls)
+                   if "older" in f.metadata}, **attrs}
+
+    @classmethod
     def from_attrs(cls, attrs):
         """Inverse of :meth:`to_attrs`; keys that are not parameters are ignored, and a
         parameter added after the file was written takes the value such files meant."""
-        fields = dataclasses.fields(cls)
-        names = [f.name for f in fields]
-        attrs = {**{f.name: f.metadata["older"] for f in fields if "older" in f.metadata},
-                 **attrs}
+        names = [f.name for f in dataclasses.fields(cls)]
+        attrs = cls.with_older(attrs)
         missing = [name for name in names if name not in attrs]
         if missing:
             raise ParameterError(f"attributes lack the parameters {missing}")
