@@ -49,7 +49,7 @@ import numpy as np
 from numba import prange
 
 from demcore.engine.cell import branch, image_velocity
-from demcore.engine.jit import chunks, njit
+from demcore.engine.jit import FUSED, chunks, njit
 from demcore.engine.motion import deposit_pair, deposit_wall
 from demcore.engine.rotations import (cross, reference_orientation, relative_rotation, row3,
                                       row4)
@@ -157,6 +157,18 @@ def _wall_geometry(gap, u, r, wall, grain, old_sign, dt):
     return s, e, a_tw, _tangential(vr, e), arm
 
 
+@njit
+def _separation(xi, xj, k, shift, size, periodic):
+    """Branch vector d [m] of pair k (:func:`~demcore.engine.cell.branch`) and |d|^2 [m^2].
+
+    A function of its own, compiled without contraction: the overlap R1 + R2 - |d| of a
+    contact cancels most of |d|, so |d| is evaluated as plain IEEE operations, the same bits
+    as any other evaluation of d0^2 + d1^2 + d2^2 in this order (the kernels that call it
+    may fuse their multiplications and additions)."""
+    d = branch(xi, xj, k, shift, size, periodic)
+    return d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+
+
 # --- stage 3: the law ---------------------------------------------------------------------------
 @njit(inline="always")
 def law(f_n, fs, vt, stiffness, bond, dt, m):
@@ -205,7 +217,7 @@ def _moments(th, n, ktw, kr):
 
 
 # --- the kernels --------------------------------------------------------------------------------
-@njit
+@njit(fastmath=FUSED)
 def pair_contacts(lo, hi, clock, m, t, out, flags):
     """One step of sphere-sphere pairs lo..hi-1: geometry, birth, law; hands each real
     contact's force and torques to ``motion.deposit_pair`` and returns the counts (created,
@@ -233,8 +245,7 @@ def pair_contacts(lo, hi, clock, m, t, out, flags):
     n_new = n_tension = n_shear = n_erased = 0
     for k in range(lo, hi):
         i, j = pi[k], pj[k]
-        d = branch(row3(pos, i), row3(pos, j), k, shift, size, periodic)
-        dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        d, dist2 = _separation(row3(pos, i), row3(pos, j), k, shift, size, periodic)
         r1, r2 = radius[i], radius[j]
         rsum = r1 + r2
         new = False
@@ -326,7 +337,7 @@ def sphere_sphere_forces(clock, m, g, p, b, cell, out, features):
     return n_new, n_tension, n_shear, n_erased
 
 
-@njit
+@njit(fastmath=FUSED)
 def grains_walls(lo, hi, dt, m, t, f_wall, scatter):
     """The six wall contacts of each grain lo..hi-1 (:func:`_wall_geometry`, :func:`law`):
     hands the force on each wall to ``motion.deposit_wall`` (f_wall[gi], (6, 3) [N], or

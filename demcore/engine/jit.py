@@ -1,7 +1,7 @@
 """Numba options, in one place (docs/style.md §5.14).
 
-``fastmath=False`` keeps round-off identical to a plain IEEE evaluation, which the
-YADE state-for-state check and bitwise reproducibility rely on.
+``fastmath=False`` keeps every kernel's arithmetic a plain IEEE evaluation, except the three
+hot kernels (pair contacts, wall contacts, leapfrog), compiled with :data:`FUSED`.
 """
 import hashlib
 import os
@@ -44,6 +44,14 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = _cache_dir()
 
 JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
+
+FUSED = {"contract"}
+"""fastmath flags of the hot kernels: a multiplication may be fused with the addition that
+uses it (one rounding instead of two, the CPU's FMA). Every result stays within an ulp or
+two per operation of the plain evaluation; NaN and infinity keep their IEEE meaning (the
+step loop's finiteness test relies on it), and the operations are not reordered. The same
+kernel code runs on one thread and on more (``motion.deposit_pair``), so both give the same
+bits; the pair geometry (``contact._separation``) and the sums of stored slots are plain."""
 
 
 def njit(fn=None, **extra):

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import prange
 
-from demcore.engine.jit import chunks, njit
+from demcore.engine.jit import FUSED, chunks, njit
 from demcore.engine.rotations import rotate_orientation
 
 
@@ -32,11 +32,14 @@ class Integrator(NamedTuple):
 
 @njit(inline="always")
 def deposit_pair(sink, k, ij, f, torques, d, flags):
-    """Hand pair k's force f on grain i (grain j gets -f), its torques (t1 on i, t2 on j) and,
-    in a periodic cell, its virial -f_a d_a (d the branch vector) to the sums (3-tuples
-    [N], [N m], [m]): with ``scatter`` (one thread, the pairs in the table's order) added at
-    once, else written into the pair's own slots for :func:`accumulate`, which adds them in
-    the same order: the same bits either way. sink = (grain force, grain torque, cell
+    """Hand pair k's force f on grain i (grain j gets -f) and its torques (t1 on i, t2 on j)
+    to the sums (3-tuples [N], [N m], [m]): with ``scatter`` (one thread, the pairs in the
+    table's order) added at once, else written into the pair's own slots for
+    :func:`accumulate`, which adds them in the same order: the same bits either way. In a
+    periodic cell its virial -f_a d_a (d the branch vector) goes to its slot on any thread
+    count, summed by :func:`add_virial` (a kernel whose multiplications may be fused with
+    additions would add a product at once with other bits than a sum of stored products).
+    sink = (grain force, grain torque, cell
     virial, slot force, slot torque1, slot torque2, slot virial); ij = (i, j); flags =
     (scatter, periodic)."""
     force, torque, virial, slot_f, slot_t1, slot_t2, slot_w = sink
@@ -53,17 +56,14 @@ def deposit_pair(sink, k, ij, f, torques, d, flags):
         for a in range(3):
             torque[i, a] += t1[a]
             torque[j, a] += t2[a]
-        if periodic:
-            for a in range(3):
-                virial[a] += -(f[a] * d[a])
     else:
         slot_f[k, 0], slot_f[k, 1], slot_f[k, 2] = f
         for a in range(3):
             slot_t1[k, a] = t1[a]
             slot_t2[k, a] = t2[a]
-        if periodic:
-            for a in range(3):
-                slot_w[k, a] = -(f[a] * d[a])
+    if periodic:
+        for a in range(3):
+            slot_w[k, a] = -(f[a] * d[a])
 
 
 @njit(inline="always")
@@ -90,7 +90,7 @@ def accumulate(p, out, g, w_force, virial, flags):
     """
     walls, periodic = flags
     force, torque, f_wall = g.force, g.torque, out.f_wall
-    slot_f, slot_t1, slot_t2, slot_w = out.force, out.torque1, out.torque2, out.virial
+    slot_f, slot_t1, slot_t2 = out.force, out.torque1, out.torque2
     for k in range(len(p.i)):
         if p.active[k] == 0:
             continue
@@ -100,15 +100,25 @@ def accumulate(p, out, g, w_force, virial, flags):
             force[j, c] -= slot_f[k, c]
             torque[i, c] += slot_t1[k, c]
             torque[j, c] += slot_t2[k, c]
-        if periodic:
-            for c in range(3):
-                virial[c] += slot_w[k, c]
+    if periodic:
+        add_virial(p, out, virial)
     if walls:
         w_force[:, :] = 0.0
         for gi in range(f_wall.shape[0]):
             for w in range(6):
                 for c in range(3):
                     w_force[w, c] += f_wall[gi, w, c]
+
+
+@njit
+def add_virial(p, out, virial):
+    """Add the real contacts' virial slots ``out.virial`` (M, 3) [N m] onto the cell's
+    ``virial`` (3,), in the table's order."""
+    active, slot_w = p.active, out.virial
+    for k in range(len(active)):
+        if active[k] != 0:
+            for c in range(3):
+                virial[c] += slot_w[k, c]
 
 
 @njit(inline="always")
@@ -118,7 +128,7 @@ def _damp(a, v, damping, dt):
     return a * (1.0 - damping * ((t > 0.0) - (t < 0.0)))
 
 
-@njit
+@njit(fastmath=FUSED)
 def leapfrog(lo, hi, integrator, g, cell, flags):
     """One leapfrog step of grains lo..hi-1 (view g, its arrays taken out once, as in
     ``contact.pair_contacts``); returns how many new positions are not finite.

@@ -33,8 +33,8 @@ from demcore.engine import neighbours
 from demcore.engine.contact import (grains_walls, pair_contacts, pair_stiffness,
                                     sphere_sphere_forces, sphere_wall_forces, wall_stiffness)
 from demcore.engine.jit import njit
-from demcore.engine.motion import (Integrator, accumulate, critical_timestep, leapfrog,
-                                   move_walls, newton)
+from demcore.engine.motion import (Integrator, accumulate, add_virial, critical_timestep,
+                                   leapfrog, move_walls, newton)
 from demcore.engine.neighbours import max_displacement
 from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Cell, Grains, Material, Pairs,
                                   Tables, WallContacts, Walls, from_arrays, to_arrays)
@@ -129,6 +129,8 @@ def make_stepper(features: Features, serial: bool = False):
                     made, tens, shear, erased = pair_contacts(
                         0, len(t.pairs.i), (step, dt), m, (g, t.pairs, t.bonds, cell), scratch,
                         PAIR_FLAGS)
+                    if PERIODIC:
+                        add_virial(t.pairs, scratch, cell.virial)
                 else:
                     if not PERIODIC:
                         sphere_wall_forces(dt, m, g, w, t.wall_contacts, scratch.f_wall)
