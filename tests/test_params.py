@@ -91,7 +91,7 @@ BAD = {
     "shear_form": ["totl"], "stiffness_interval": [0], "skin_factor": [0.0],
     "growth_skin_factor": [0.0, 11.0],
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
-    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "boundary": ["wall", "periodical", 1], "area_sampling": ["grids", 1], "local_preparation": ["cement", None], "servo_kp": [0.0], "servo_kp_d": [0.0, 1.5], "servo_scaling": ["stiffness", 1], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
+    "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "boundary": ["wall", "periodical", 1], "area_sampling": ["grids", 1], "local_preparation": ["cement", None], "servo_kp": [0.0], "servo_kp_d": [0.0, 1.5], "servo_scaling": ["stiffness", 1], "servo_law": ["stiff", 1], "servo_alpha": [0.0, 1.5], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
 }
 BAD_CASES = [(name, value) for name, values in BAD.items() for value in values]

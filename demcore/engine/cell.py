@@ -17,7 +17,8 @@ their positions are never wrapped. A step:
 3. the contacts' virial :math:`W_a = \\sum f^{(j)}_a d_a` [N m] gives the stress on each
    face :math:`\\sigma_{aa} = W_a / V` and its force :math:`F_a = W_a / L_a` (Love-Weber,
    compression positive; :func:`stress` gives the whole tensor);
-4. the servo (:func:`servo`) sets the gradient of the faces it drives, with the walls' law;
+4. the servo (:func:`servo`) sets the gradient of the faces it drives, with the walls' law
+   and gain;
 5. the grains move (``motion.leapfrog``): their fluctuation :math:`v - \\dot\\varepsilon' x`
    is damped, the mean field carried (:math:`a \\mathrel{+}= \\dot\\varepsilon' v`, and
    :math:`v \\mathrel{+}= (\\dot\\varepsilon - \\dot\\varepsilon') x` when the gradient
@@ -28,7 +29,7 @@ import math
 import numpy as np
 
 from demcore.engine.jit import njit
-from demcore.engine.walls import servo_speed
+from demcore.engine.walls import gain_kp, servo_speed
 
 
 @njit(inline="always")
@@ -63,16 +64,37 @@ def advance(cell, dt):
 
 
 @njit
-def servo(cell, kp, dt):
+def servo(cell, gain, dt, p, radius):
     """Set the velocity gradient [1/s] of every servo-driven face (view ``cell``) from the
-    step's face force F_a = W_a / L_a, with the walls' law (``walls.servo_speed``): the face
-    moves at v [m/s] along its outward normal, eps'_a = v / L_a."""
+    step's face force F_a = W_a / L_a, with the walls' law and :class:`~demcore.engine.walls.Gain`
+    (``walls.servo_speed``, ``walls.gain_kp``): the face moves at v [m/s] along its outward
+    normal, eps'_a = v / L_a.
+
+    The stiffness law takes the face's stiffness K_a = dF_a / dL_a [N/m] of the contacts
+    (view p, radius (N,) [m]) under the cell's affine stretch along a: a contact of branch
+    length l = R_i + R_j - u_n and normal n changes its overlap by -n_a^2 l dL_a / L_a, so
+
+    .. math:: K_a = \\frac{1}{L_a^2} \\sum k_n\\, n_a^4\\, l^2
+    """
     size, virial = cell.size, cell.virial
+    stiffness = np.zeros(3)
+    if gain.alpha > 0.0:
+        active, pi, pj, kn, normal, un = p.active, p.i, p.j, p.kn, p.normal, p.un
+        for k in range(len(active)):
+            if active[k]:
+                length = radius[pi[k]] + radius[pj[k]] - un[k]
+                kl2 = kn[k] * length * length
+                for a in range(3):
+                    n2 = normal[k, a] * normal[k, a]
+                    stiffness[a] += kl2 * n2 * n2
+        for a in range(3):
+            stiffness[a] /= size[a] * size[a]
     for a in range(3):
         if not cell.servo[a]:
             continue
         area = size[(a + 1) % 3] * size[(a + 2) % 3]
         df = virial[a] / size[a] - cell.target[a] * area
+        kp = gain_kp(gain, stiffness[a])
         cell.vel_grad[a] = servo_speed(df, kp, dt, cell.vmax[a]) / size[a]
 
 

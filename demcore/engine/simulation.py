@@ -40,7 +40,7 @@ from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Cell, Grains, 
                                   Tables, WallContacts, Walls, from_arrays, to_arrays)
 from demcore.engine.cell import advance as advance_cell
 from demcore.engine.cell import servo as cell_servo
-from demcore.engine.walls import servo
+from demcore.engine.walls import Gain, servo
 from demcore.errors import InstabilityError, StateError
 
 
@@ -82,10 +82,10 @@ class Features(NamedTuple):
 
 @functools.lru_cache(maxsize=None)
 def make_stepper(features: Features, serial: bool = False):
-    """Step kernel ``run(loop, m, t, integrator, kp, scratch, ref, counts) -> (steps done,
+    """Step kernel ``run(loop, m, t, integrator, gain, scratch, ref, counts) -> (steps done,
     status)`` for these features: loop = (nsteps, first step's number, every, resume); m the
-    material view; t the :class:`Tables`; integrator a ``motion.Integrator``; kp [m/N] the
-    servo gain; ref = (positions at the last neighbour rebuild, displacement allowed [m]);
+    material view; t the :class:`Tables`; integrator a ``motion.Integrator``; gain the
+    servo's ``walls.Gain``; ref = (positions at the last neighbour rebuild, displacement allowed [m]);
     counts (4,) the running counts of contacts made, bonds broken in tension and in shear,
     contacts erased.
 
@@ -109,7 +109,7 @@ def make_stepper(features: Features, serial: bool = False):
     # parallel kernel, and compiling it (which links the kernels) is most of a short run's
     # time.
     @njit(cache=SERIAL)
-    def run(loop, m, t, integrator, kp, scratch, ref, counts):
+    def run(loop, m, t, integrator, gain, scratch, ref, counts):
         nsteps, step0, every, resume = loop
         pos_ref, max_move, size_ref = ref
         g, w, cell = t.grains, t.walls, t.cell
@@ -143,9 +143,9 @@ def make_stepper(features: Features, serial: bool = False):
                 counts[3] += erased
                 if SERVO:
                     if PERIODIC:
-                        cell_servo(cell, kp, dt)
+                        cell_servo(cell, gain, dt, t.pairs, g.radius)
                     else:
-                        servo(w, kp, dt, g)
+                        servo(w, t.wall_contacts, gain, dt, g)
                 if every > 0 and step % every == 0:
                     return s, Status.PAUSED
             if SERIAL:
@@ -177,8 +177,9 @@ _TABLES = (("g_", Grains, "grains"), ("w_", Walls, "walls"), ("p_", Pairs, "pair
 class Simulation:
     """Grains, walls, contact tables and the integrator settings, advanced by :meth:`run`.
 
-    dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] servo gain;
-    skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
+    dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] the servo's
+    constant gain; servo_alpha [-] (> 0: the servo's gain follows the stiffness of the
+    contacts, ``walls.Gain``, with the floor servo_k_floor [N/m]); skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
     below 2000 grains, where a parallel launch costs more than it saves, else numba's
     current thread count, which ``debond --threads`` sets; a setting of the run, not part of
     the state: :meth:`from_state` takes the default again). Counters ``n_created``,
@@ -188,12 +189,14 @@ class Simulation:
     def __init__(self, grains: Grains, walls: Walls, material: Material, dt: float, *,
                  gravity=(0.0, 0.0, 0.0), damping=0.0, kp=1e-9, skin=None,
                  pairs: Pairs | None = None, wall_contacts: WallContacts | None = None,
-                 bonds: Bonds | None = None, cell: Cell | None = None, step=0, threads=None):
+                 bonds: Bonds | None = None, cell: Cell | None = None, step=0, threads=None,
+                 servo_alpha=0.0, servo_k_floor=0.0):
         self.grains, self.walls, self.material = grains, walls, material
         self.cell = cell if cell is not None else Cell.none()
         self.dt = float(dt)
         self.gravity = np.asarray(gravity, dtype=np.float64)
         self.damping, self.kp = float(damping), float(kp)
+        self.servo_alpha, self.servo_k_floor = float(servo_alpha), float(servo_k_floor)
         self.skin = float(skin if skin is not None else 0.2 * np.mean(grains.radius))
         self.bonds = bonds if bonds is not None else Bonds.empty()
         self.wall_contacts = wall_contacts or WallContacts.empty(grains.n)
@@ -257,6 +260,11 @@ class Simulation:
         return Tables(self.grains.view(), self.pairs.view(), self.bonds.view(), self.walls.view(),
                       self.wall_contacts.view(), self.cell.view())
 
+    @property
+    def gain(self) -> Gain:
+        """The servo's gain as the step kernel takes it."""
+        return Gain(self.kp, self.servo_alpha, self.servo_k_floor)
+
     # --- stepping ---------------------------------------------------------------------------
     def critical_step(self):
         """(critical step [s], i, j) of the stiffest contact present (motion.critical_timestep;
@@ -295,7 +303,7 @@ class Simulation:
             try:
                 k, status = stepper(
                     (nsteps - done, self.step, every, resume), self.material.view(),
-                    self.tables(), Integrator(self.dt, self.gravity, self.damping), self.kp,
+                    self.tables(), Integrator(self.dt, self.gravity, self.damping), self.gain,
                     self._scratch, (self._pos_ref, self._max_move(), self._size_ref),
                     self.counts)
             except SystemError as exc:
@@ -329,6 +337,7 @@ class Simulation:
             arrays.update(to_arrays(getattr(self, name), prefix))
         meta = dict(material=dataclasses.asdict(self.material), dt=self.dt,
                     gravity=self.gravity.tolist(), damping=self.damping, kp=self.kp,
+                    servo_alpha=self.servo_alpha, servo_k_floor=self.servo_k_floor,
                     skin=self.skin, step=self.step)
         return arrays, meta
 
@@ -347,7 +356,9 @@ class Simulation:
                   gravity=meta["gravity"], damping=meta["damping"], kp=meta["kp"],
                   skin=meta["skin"], pairs=tables["pairs"],
                   wall_contacts=tables["wall_contacts"], bonds=tables["bonds"],
-                  cell=tables["cell"], step=meta["step"], threads=threads)
+                  cell=tables["cell"], step=meta["step"], threads=threads,
+                  servo_alpha=meta.get("servo_alpha", 0.0),
+                  servo_k_floor=meta.get("servo_k_floor", 0.0))
         sim.counts[:] = arrays["counts"]
         return sim
 

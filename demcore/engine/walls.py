@@ -9,18 +9,48 @@ along the wall's outward normal: a wall that carries too much force moves away f
 sample. Where asked (``Walls.place``), a wall that feels no force is placed on the packing.
 ``F_wall`` is the compressive force the grains exert on it, ``A_wall`` its current area (the
 product of the two other box extents). kp [m/N], dt [s], v_max [m/s].
+
+The gain (:class:`Gain`) is a constant kp, or follows the stiffness K [N/m] of what the wall
+pushes on (YADE's ``TriaxialStressController``, PFC's servo): :math:`k_p = \\alpha / \\max(K,
+K_{floor})`, K the sum of the normal stiffnesses of the wall's contacts, so the wall moves
+in one step the fraction alpha of the travel that would cancel dF if the sample were as stiff
+as its contacts with the wall (it is softer: the contacts are in series with the packing):
+fast through a loose packing, carefully on a stiff one, whatever the target.
 """
 import math
+from typing import NamedTuple
 
 from demcore.engine.jit import njit
 
 
+class Gain(NamedTuple):
+    """The servo's gain: ``kp`` [m/N] of the constant law, or, with ``alpha`` > 0, the
+    stiffness law's factor alpha [-] and the floor ``k_floor`` [N/m] put under the
+    stiffness of a face with no contact."""
+
+    kp: float
+    alpha: float = 0.0
+    k_floor: float = 0.0
+
+
+@njit(inline="always")
+def gain_kp(gain, stiffness):
+    """kp [m/N] of a face whose contacts' stiffness is ``stiffness`` K [N/m]: the constant
+    law's kp, or alpha / max(K, K_floor)."""
+    if gain.alpha > 0.0:
+        return gain.alpha / max(stiffness, gain.k_floor)
+    return gain.kp
+
+
 @njit
-def servo(w, kp, dt, g):
-    """Set the velocity [m/s] of every servo-driven wall (view w) from its last-step force; a
-    wall with ``place`` that feels no force is put on the packing instead (its outermost
-    grain's centre plus 0.99 of its radius, at rest), as the authors' script does."""
+def servo(w, c, gain, dt, g):
+    """Set the velocity [m/s] of every servo-driven wall (view w) from its last-step force,
+    with the :class:`Gain` ``gain`` (the stiffness law sums the normal stiffness of the
+    wall's contacts, view c); a wall with ``place`` that feels no force is put on the packing
+    instead (its outermost grain's centre plus 0.99 of its radius, at rest), as the authors'
+    script does."""
     w_coord, w_vel, w_force, pos, radius = w.coord, w.vel, w.force, g.pos, g.radius
+    active, kn = c.active, c.kn
     for wi in range(6):
         if not w.servo[wi]:
             continue
@@ -38,7 +68,12 @@ def servo(w, kp, dt, g):
         a2 = w_coord[5] - w_coord[4]
         area = (a1 * a2, a0 * a2, a0 * a1)[axis]
         df = out * w_force[wi, axis] - w.target[wi] * area
-        w_vel[wi] = out * servo_speed(df, kp, dt, w.vmax[wi])
+        stiffness = 0.0
+        if gain.alpha > 0.0:
+            for k in range(len(radius)):
+                if active[k, wi]:
+                    stiffness += kn[k, wi]
+        w_vel[wi] = out * servo_speed(df, gain_kp(gain, stiffness), dt, w.vmax[wi])
 
 
 @njit(inline="always")

@@ -75,10 +75,15 @@ class Oedometer:
     # --- servo ------------------------------------------------------------------------------
     def servo(self, face: int, stress: float | None):
         """Drive the face ``TOP`` or ``LATERAL`` (a wall, or the cell's face) to ``stress``
-        [Pa]; None fixes it where it is."""
+        [Pa]; None fixes it where it is. The gain follows ``servo_law``: the simulation's kp,
+        or the stiffness law (``engine.walls.Gain``) with its floor E_cem r_mean [N/m]."""
         boundary.set_servo(self.sim, AXIS[face], None if stress is None else float(stress),
                            vmax=0.0, place=self.params.wall_approach == "place")
         self._set_vmax()
+        params, sim = self.params, self.sim
+        stiffness_law = params.servo_law == "stiffness"
+        sim.servo_alpha = params.servo_alpha if stiffness_law else 0.0
+        sim.servo_k_floor = params.young_cemented * params.r_mean if stiffness_law else 0.0
 
     def _set_vmax(self):
         """v_max = factor * R_mean / dt [m/s] (docs/model.md §2), following the time step."""

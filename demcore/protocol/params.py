@@ -45,6 +45,7 @@ WALL_APPROACHES = ("close_in", "place")
 BOUNDARIES = ("walls", "periodic")
 _RANDOM_CLOSE_PACKING = 0.64   # solid fraction of a random close packing of spheres
 SERVO_SCALINGS = ("fixed", "modulus")
+SERVO_LAWS = ("constant", "stiffness")
 AREA_SAMPLINGS = ("lognormal", "grid")
 LOCAL_PREPARATIONS = ("cemented", "untreated")
 AREA_GRID_POINTS = 20000
@@ -137,6 +138,8 @@ _STRENGTH = _Range(0.0, 1e10)
 _AREA = _Range(0.0, 1e-6, lo_open=True)
 _PRESSURE = _Range(0.0, 1e8, True, why="the study spans 0.1-10 MPa; near 100 MPa overlaps "
                    "approach the radius for Em ~ 80-1000 MPa")
+_ALPHA_WHY = ("a step's travel cancels the fraction alpha of the force error on the face's "
+              "contacts alone: above 1 it overshoots")
 _GRAINS = _Range(10, 10**6, why="3000 is the study's; more is beyond what this engine targets "
                  "in memory and time")
 
@@ -202,7 +205,14 @@ class CaseParams:
     'modulus' (in the dissolution kp = servo_kp E_cem / E_m, E_m the mean contact modulus of
     the stiffness model: the top wall's stiffness K scales with E_m for a linear contact law
     and a given fabric, so the servo's relaxation per step kp K stays what it was at E_cem
-    while the bonds dissolve and the sample softens, up to 12.5x for 13MB).
+    while the bonds dissolve and the sample softens, up to 12.5x for 13MB);
+    ``servo_law`` 'constant' (the gain kp above: the paper) or 'stiffness' (in every servo
+    phase, from step d: kp = servo_alpha / K, K [N/m] the summed normal stiffness of the
+    face's contacts, floored at E_cem r_mean, one contact of two mean grains: the face moves
+    fast through a loose packing and carefully on a stiff one, whatever the target; kp,
+    ``servo_kp_d`` and ``servo_scaling`` then do not act; ``engine.walls.Gain``);
+    ``servo_alpha`` [-] the stiffness law's factor: the fraction of the force error a step's
+    travel would cancel on the face's contacts alone.
     Dissolution (§6): ``dA_early``, ``dA_late`` [-] dA over e^{m_log} um^2 before and after
     ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on increments.
     """
@@ -259,6 +269,9 @@ class CaseParams:
     servo_kp_d: float | None = _param("m/N", _SMALL, default=None, older="none")
     servo_scaling: str = _param("", SERVO_SCALINGS, str, "fixed", acts="dissolution",
                                 older="fixed")
+    servo_law: str = _param("", SERVO_LAWS, str, "constant", older="constant")
+    servo_alpha: float = _param("", _Range(0.0, 1.0, lo_open=True, why=_ALPHA_WHY), default=0.5,
+                                older=0.5)
     vmax_top: float = _param("", _SMALL, default=5e-5)
     vmax_lateral: float = _param("", _SMALL, default=2e-5)
     dA_early: float = _param("", _Range(0.0, 100.0, True), default=0.02, acts="dissolution")
