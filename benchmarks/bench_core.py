@@ -3,6 +3,7 @@
     python benchmarks/bench_core.py [--fixture PATH] [--threads N] [--steps S]
     python benchmarks/bench_core.py --against REF [--rounds R]   # same-run A/B
     python benchmarks/bench_core.py --profile [--fixture PATH]    # where a step's time goes
+    python benchmarks/bench_core.py --cell-order [--rounds R]     # grains renumbered or not
 
 ``--fixture`` is a recorded YADE state (default ``validation/data/cemented_3000.npz``, run by
 ``Simulation.run``) or a prepared sample of debond (``*.sample.npz``, e.g. from
@@ -33,6 +34,12 @@ law (the difference is the moment law's cost), the leapfrog, the neighbour-list 
 the whole step beside them; per step [us], per pair or grain [ns] and as a share of the
 step. A kernel called alone runs on arrays the others have just left in cache, so the parts
 add up to a little less than the step.
+
+``--cell-order`` is the A/B of the grains' numbering: the same state as recorded (YADE's
+numbering, grains in random places) and renumbered in cell order (``Simulation.sort_grains``,
+as the preparation does before step d), stepped in alternating rounds in one process on one
+thread. The last line reads ``ratio: X`` (best rate of each), the median of the rounds'
+ratios beside it.
 """
 from __future__ import annotations
 
@@ -196,6 +203,26 @@ def profile(path, steps):
           f"/contact {1.0:7.1%}")
 
 
+def cell_order(path, steps, rounds):
+    """Same-process A/B of the recorded numbering against cell order (module docstring)."""
+    sims = {"recorded": scene(path)[0], "cell order": scene(path)[0]}
+    sims["cell order"].sort_grains()
+    rates = {k: [] for k in sims}
+    for sim in sims.values():
+        sim.threads = 1
+        sim.run(20)  # compile / warm up
+    for r in range(rounds):
+        for name, sim in sims.items():
+            t = time.perf_counter()
+            sim.run(steps)
+            rates[name].append(steps / (time.perf_counter() - t))
+        print(f"round {r + 1}: recorded {rates['recorded'][-1]:8.1f} steps/s, cell order "
+              f"{rates['cell order'][-1]:8.1f} steps/s")
+    a, b = np.array(rates["cell order"]), np.array(rates["recorded"])
+    print(f"ratio: {a.max() / b.max():.3f} (best rate of each over the rounds; median of the "
+          f"rounds' ratios {float(np.median(a / b)):.3f})")
+
+
 def yade_scene(path: Path):
     name = path.name.replace(".npz", ".yade.gz")
     for cand in (path.with_name(name), ROOT.parent / "shared" / "fixtures" / name):
@@ -212,8 +239,12 @@ def main(argv=None):
     ap.add_argument("--against", metavar="REF", help="A/B against this git commit")
     ap.add_argument("--rounds", type=int, default=5, help="A/B rounds (with --against)")
     ap.add_argument("--profile", action="store_true", help="time each kernel of the step")
+    ap.add_argument("--cell-order", action="store_true",
+                    help="A/B of the recorded numbering against cell order")
     args = ap.parse_args(argv)
     path = Path(args.fixture)
+    if args.cell_order:
+        return cell_order(path, args.steps, args.rounds)
     if args.profile:
         return profile(path, args.steps)
     if args.against:

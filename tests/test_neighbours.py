@@ -283,3 +283,51 @@ def test_growth_skin_does_not_change_step_c():
     for name in ("pos", "vel", "angvel", "ori", "radius", "force", "torque"):
         assert np.array_equal(getattr(a.grains, name), getattr(b.grains, name)), name
     assert all(np.array_equal(x, y) for x, y in zip(_contacts(a), _contacts(b)))
+
+
+@pytest.mark.parametrize("fixture", ["cemented_500.npz", "periodic_stress_300.npz"])
+def test_grains_renumbered_in_cell_order_follow_the_same_path(fixture):
+    """``Simulation.sort_grains`` renumbers the grains and turns round the pairs whose grains
+    change order (normal, shear force, bending, image shift negated, q_ref conjugated): the
+    same physics, the forces summed in another order. On YADE's bonded sample (walls) and
+    periodic record, 20 steps from the same state: the contact and bond sets are the same,
+    every contact's normal and shear force agree to 1e-9 of the largest normal force and
+    every position to 1e-12 R. Round-off: a pair across a face turned round sums its branch
+    vector x_i - s L - x_j in another order (one ulp of the positions, 1e-19 m, in its
+    overlap: 7e-12 of the largest force here); a pair turned the wrong way (its shear force
+    or its shift left as it was) is off by O(1)."""
+    from pathlib import Path
+
+    from demcore.yade import load_fixture, simulation_from_state
+
+    meta, states = load_fixture(Path(__file__).parents[1] / "validation" / "data" / fixture)
+    plain = simulation_from_state(meta, states[min(states)])
+    renumbered = simulation_from_state(meta, states[min(states)])
+    order = renumbered.sort_grains()
+    new_index = np.empty_like(order)
+    new_index[order] = np.arange(len(order))
+    assert not np.array_equal(order, np.arange(len(order)))
+    for sim in (plain, renumbered):
+        sim.run(20)
+    radius = float(np.mean(plain.grains.radius))
+    assert np.abs(plain.grains.pos[order] - renumbered.grains.pos).max() <= 1e-12 * radius
+
+    def contacts(sim, names):
+        p = sim.pairs
+        return {(names[p.i[k]], names[p.j[k]]): k for k in np.flatnonzero(p.active)}
+
+    mine, ref = contacts(renumbered, order), contacts(plain, np.arange(len(order)))
+    assert {tuple(sorted(key)) for key in mine} == set(ref)
+    scale = float(plain.pairs.fn.max())
+    turned = 0
+    for (a, b), k in mine.items():
+        sign = 1.0 if a < b else -1.0
+        turned += a > b
+        r = ref[(min(a, b), max(a, b))]
+        assert abs(renumbered.pairs.fn[k] - plain.pairs.fn[r]) <= 1e-9 * scale
+        assert np.abs(sign * renumbered.pairs.fs[k] - plain.pairs.fs[r]).max() <= 1e-9 * scale
+    assert turned > 0
+    bonds = lambda sim, names: {tuple(sorted((names[i], names[j])))  # noqa: E731
+                                for i, j, m in zip(sim.bonds.i, sim.bonds.j, sim.bonds.mode)
+                                if m == 0}
+    assert bonds(plain, np.arange(len(order))) == bonds(renumbered, order)

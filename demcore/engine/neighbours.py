@@ -17,6 +17,17 @@ from demcore.engine.jit import njit
 from demcore.engine.state import Pairs
 
 
+def cell_order(pos, width, cell=None) -> np.ndarray:
+    """An order of the grains (an index array) that walks through cubic cells of edge
+    ``width`` [m], x slowest and z fastest, the grains of a cell in their present order:
+    grains near in space come near in memory, so a pair's two grains share the caches (in
+    a periodic ``cell``, by their wrapped positions)."""
+    if cell is not None and cell.periodic:
+        pos = np.mod(pos, cell.size)
+    idx = np.floor((pos - pos.min(axis=0)) / width).astype(np.int64)
+    return np.lexsort((idx[:, 2], idx[:, 1], idx[:, 0]))
+
+
 @njit(cache=True)
 def _cell_pairs(pos, radius, skin, box, fill, out):
     """Candidate pairs by a uniform cell list; counts them (fill=False) or writes them into

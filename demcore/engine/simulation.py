@@ -235,6 +235,22 @@ class Simulation:
                                 np.zeros((0 if cell.periodic else g.n, 6, 3)),
                                 np.zeros((n_pairs if cell.periodic else 0, 3)))
 
+    def sort_grains(self) -> np.ndarray:
+        """Renumber the grains in cell order (``neighbours.cell_order``, cells of the cut-off
+        2 R_max + skin), the contact tables with them, and rebuild the neighbour list: the
+        same physics (the forces are summed in another order: round-off). Returns the order:
+        new grain k is old grain ``order[k]``."""
+        g = self.grains
+        order = neighbours.cell_order(g.pos, 2.0 * float(g.radius.max()) + self.skin, self.cell)
+        new_index = np.empty_like(order)
+        new_index[order] = np.arange(len(order))
+        self.grains = g.take(order)
+        self.wall_contacts = self.wall_contacts.take(order)
+        self.pairs = self.pairs.renumbered(new_index)
+        self.bonds = self.bonds.renumbered(new_index)
+        self._rebuild()
+        return order
+
     def set_skin(self, skin: float):
         """A new Verlet skin [m], with the list rebuilt for it (the displacement allowed is
         measured from this rebuild). The trajectory does not depend on the skin."""

@@ -37,6 +37,10 @@ class Table:
     def view(self):
         return self.View(*(getattr(self, name) for name in self.View._fields))
 
+    def take(self, rows) -> "Table":
+        """A copy of the table with its rows in the order ``rows`` (an index array)."""
+        return type(self)(*(getattr(self, name)[rows] for name in self.View._fields))
+
 
 def _view_type(cls) -> type:
     """The NamedTuple type ``<Table>View`` of a table's fields, in this module (numba's cache
@@ -212,6 +216,21 @@ class Pairs(Table):
         return len(self.i)
 
 
+    def renumbered(self, new_index) -> "Pairs":
+        """The table with grain g called ``new_index[g]``: a pair whose grains change order is
+        turned round so that i < j again (its normal, shear force, bending and image shift
+        change sign, its reference orientation q_1,0* q_2,0 becomes its conjugate; the twist
+        theta . n keeps its sign), rows in the old order."""
+        i, j = new_index[self.i], new_index[self.j]
+        turn = i > j
+        out = self.take(np.arange(self.m))
+        out.i[:], out.j[:] = np.where(turn, j, i), np.where(turn, i, j)
+        for name in ("normal", "fs", "bending", "shift"):
+            getattr(out, name)[turn] *= -1
+        out.q_ref[turn, 1:] *= -1
+        return out
+
+
 PairsView = _view_type(Pairs)
 
 
@@ -277,6 +296,14 @@ class Bonds(Table):
 
     def count(self, mode: int) -> int:
         return int(np.count_nonzero(self.mode == mode))
+
+
+    def renumbered(self, new_index) -> "Bonds":
+        """The table with grain g called ``new_index[g]`` (i < j kept)."""
+        out = self.take(np.arange(len(self.i)))
+        i, j = new_index[self.i], new_index[self.j]
+        out.i[:], out.j[:] = np.minimum(i, j), np.maximum(i, j)
+        return out
 
 
 BondsView = _view_type(Bonds)

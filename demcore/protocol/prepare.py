@@ -120,6 +120,7 @@ def skeleton(params: CaseParams, progress=None) -> tuple[Oedometer, np.random.Ge
     record = {"phases": [grow(oedo, progress)]}
     record["after_c"] = _state(oedo)
     record["gravity_applied"] = 0.0 if boundary.periodic(sim) else params.gravity
+    sim.sort_grains()  # grains near in space near in memory, from the packing on
     # d: gravity (none in a periodic cell: a bulk element has no floor), top servo to
     # P_cementation (with its own gain, if set)
     if not boundary.periodic(sim):
