@@ -11,8 +11,9 @@ round's steps/s, the time per step and per contact, and the ratio periodic / wal
 time per step (the best round of each). The last line reads ``ratio: X``.
 
 ``size``: a periodic sample and ``copies`` of it side by side along x in a cell ``copies``
-times as long (the contacts made afresh from the overlaps, the bonded share of the sample's
-contacts bonded again with its bond surfaces), stepped by ``Simulation.run`` on one thread
+times as long (numbered in cell order, ``Simulation.sort_grains``; the contacts made afresh
+from the overlaps, the bonded share of the sample's contacts bonded again with its bond
+surfaces), stepped by ``Simulation.run`` on one thread
 and on two: the time per contact and step of each size, the ratio of the large to the small,
 the two-thread speed-up of the large one (bitwise the same state), and the memory of the
 state per grain (every table's arrays and the step's scratch slots).
@@ -77,6 +78,7 @@ def replicated(path, copies):
     cell = Cell.box(c.size * np.array([copies, 1.0, 1.0]))
     out = Simulation(big, sim.walls, sim.material, sim.dt, damping=sim.damping, kp=sim.kp,
                      skin=sim.skin, cell=cell, threads=1)
+    out.sort_grains()  # in cell order, as the preparation numbers a packing
     out.run(1)
     active = np.flatnonzero(out.pairs.active)
     share = np.count_nonzero(sim.bonds.mode == INTACT) / max(1, int(sim.pairs.active.sum()))

@@ -1,11 +1,12 @@
 """The effect of each variant of a sweep against its base, over seeds: final k0 and DEM steps.
 
     debond sweep studies/switches.toml --out DIR          # or studies/check_interval.toml
-    python benchmarks/variant_effect.py DIR               # two markdown tables
+    python benchmarks/variant_effect.py DIR [DIR ...]     # two markdown tables
 
 Each variant of the sweep (one of the authors' script's choices switched on, a speed knob
 set) is compared with the cases of the same cementation, pressure, k0_init, model and seeds
-without it (variant ``base``). The same seed draws the same grains, so a pair differs by the
+without it (variant ``base``), over the seeds of every folder given (a study and its
+added seeds). The same seed draws the same grains, so a pair differs by the
 variant and by chaos, and by the packing too where the variant acts in the preparation.
 
 - Final k0: per variant the number of seeds n, the mean final k0 of each side, the mean of
@@ -62,9 +63,13 @@ def main(argv=None):
     from reports.size import paired, summary
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("directory")
+    ap.add_argument("directory", nargs="+", help="sweep folders (their seeds pooled)")
     args = ap.parse_args(argv)
-    groups = collect(args.directory)
+    groups = {}
+    for directory in args.directory:
+        for key, runs in collect(directory).items():
+            for variant, seeds in runs.items():
+                groups.setdefault(key, {}).setdefault(variant, {}).update(seeds)
     print("| variant | case | n | final k0, on | off | on - off | 95 % half-width | "
           "seed sd (off) |")
     print("|---|---|---|---|---|---|---|---|")
