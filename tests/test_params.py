@@ -64,11 +64,13 @@ def test_fast_preset_changes_only_the_speed_knobs():
     """'fast' changes what benchmarks/time_vs_error.py found within the seed scatter: servo
     gain (and in the dissolution its scaling with the modulus), damping, dissolution
     increments, the number of equilibrium checks and the steps between them, the walls' speed
-    limits (at 3000 grains: studies/check_interval.toml, studies/vmax.toml)."""
+    limits, the servo's stiffness law (at 3000 grains: studies/check_interval.toml,
+    studies/vmax.toml, studies/servo_stiffness*.toml)."""
     paper, fast = case(), make_case("13MB", 1e6, 0.7, preset="fast")
     changed = {f for f in FIELDS if getattr(paper, f) != getattr(fast, f)}
     assert changed == {"preset", "servo_kp", "damping", "dA_early", "dA_late", "min_checks",
-                       "servo_scaling", "check_interval", "vmax_top", "vmax_lateral"}
+                       "servo_scaling", "check_interval", "vmax_top", "vmax_lateral",
+                       "servo_law"}
 
 
 def test_override_wins_over_preset():

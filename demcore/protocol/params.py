@@ -64,10 +64,11 @@ PRESETS = MappingProxyType({
     # seed-to-seed scatter under 'paper' (what each saves and moves: docs/time_vs_error.md):
     # a servo gain 10x, damping 0.2, dA 5x and 4x, one check per increment with the servo
     # gain following the modulus, equilibrium checked every 100 steps, the walls' speed
-    # limits 4x
+    # limits 4x, the servo's gain following the stiffness of the walls' contacts
     "fast": MappingProxyType({"servo_kp": 1e-8, "damping": 0.2, "dA_early": 0.1,
                               "dA_late": 0.2, "min_checks": 1, "servo_scaling": "modulus",
-                              "check_interval": 100, "vmax_top": 2e-4, "vmax_lateral": 8e-5}),
+                              "check_interval": 100, "vmax_top": 2e-4, "vmax_lateral": 8e-5,
+                              "servo_law": "stiffness"}),
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
