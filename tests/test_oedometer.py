@@ -63,13 +63,14 @@ def test_step_d_has_its_own_servo_gain():
     """``servo_kp_d`` acts in step d only: the top wall reaches P_cementation (within
     tol_pressure) in fewer steps with ten times the gain, from the same grown packing (c
     the same number of steps), and the servo has servo_kp again when d is done (g and h use
-    it). 2T, 1 MPa, 60 grains, fast."""
+    it). 2T, 1 MPa, 60 grains, fast with the constant gain (the law servo_kp_d belongs to)."""
     from demcore.protocol.params import make_case
     from demcore.protocol.prepare import skeleton
 
     runs = {}
     for gain in (None, 1e-7):
-        p = make_case("2T", 1e6, 0.7, grains=60, preset="fast", servo_kp_d=gain)
+        p = make_case("2T", 1e6, 0.7, grains=60, preset="fast", servo_law="constant",
+                      servo_kp_d=gain)
         oedo, _, record = skeleton(p)
         c, d = (next(r for r in record["phases"] if r["phase"] == name) for name in "cd")
         assert abs(d["sigma_z"] / p.p_cementation - 1.0) < p.tol_pressure

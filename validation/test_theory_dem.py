@@ -2,7 +2,10 @@
 predicted from the sample's own skeleton.
 
 Cases: 13MB at 1 MPa, global model, k0_init 0.2 (below the attractor) and 0.7 (above), 200
-grains with the test-speed settings of ``test_experiment`` (QUICK).
+grains with the test-speed settings of ``test_experiment`` (QUICK) and the servo's constant
+gain: the packing of seed 0 that docs/theory.md §5 tabulates (the stiffness law makes
+another packing of the same grains, whose two-phase overshoot at 0.7, +0.030, lies at the
+edge of the +0.025 to +0.030 the seeds give).
 
 Skeleton ratios, measured on the DEM, not assumed:
 
@@ -49,7 +52,8 @@ K0_INITS = (0.2, 0.7)
 
 
 def case(k0, **extra):
-    return make_case("13MB", 1e6, k0, model="global", **{**QUICK, **extra})
+    return make_case("13MB", 1e6, k0, model="global", **{**QUICK, "servo_law": "constant",
+                                                          **extra})
 
 
 @pytest.fixture(scope="module")
