@@ -280,5 +280,12 @@ def test_a_sample_older_than_a_parameter_matches_the_case_it_was_made_for():
                      growth_skin_factor=0.1).first_difference(stored) is None
     assert p.first_difference(stored) == ("growth_skin_factor", 0.1, 0.8)
     assert make_case("2T", 1e6, 0.7, grains=60, preset="fast", servo_kp_d=1e-7,
-                     growth_skin_factor=0.1).first_difference(stored) == (
-        "servo_kp_d", "none", 1e-7)
+                     servo_law="constant", growth_skin_factor=0.1).first_difference(
+        stored) == ("servo_kp_d", "none", 1e-7)
+
+
+def test_step_d_gain_is_refused_with_the_stiffness_law():
+    with pytest.raises(ParameterError, match="servo_kp_d .* constant servo law"):
+        make_case("2T", 1e6, 0.7, preset="fast", servo_kp_d=1e-7)
+    assert make_case("2T", 1e6, 0.7, preset="fast", servo_kp_d=1e-7,
+                     servo_law="constant").servo_kp_d == 1e-7

@@ -503,6 +503,10 @@ def _check_consistency(params):
                 f"area bounds [{params.area_min!r}, {params.area_max!r}] m^2 keep {inside:.2g} of "
                 f"the bond-area law of {params.cementation!r}; need >= {_MIN_ACCEPTANCE:g} to "
                 "sample it")
+    if params.servo_law == "stiffness" and params.servo_kp_d is not None:
+        raise ParameterError(f"servo_kp_d = {params.servo_kp_d!r} m/N is a gain of the "
+                             "constant servo law; with servo_law = 'stiffness' it would not "
+                             "act: leave it out, or set servo_law = 'constant'")
     fraction = _solid_fraction(params)
     if params.boundary == "periodic":
         if params.wall_approach == "place":
