@@ -39,3 +39,15 @@ def bonded_pair(overlap, area, **kw):
 
 QUICK = dict(grains=200, preset="fast")
 """The small case of the experiment validations: 200 grains, the fast preset."""
+
+
+def fcc_lattice(ncell, radius, shrink=1e-12):
+    """Positions (n, 3) [m] of a face-centred cubic lattice of ncell^3 conventional cells of
+    spheres of ``radius`` [m], neighbours at 2 radius (1 - shrink) (a tiny overlap, so that
+    every contact exists at the first step), and the lattice's edge [m] (a periodic cell's
+    length)."""
+    a = 2 * np.sqrt(2) * radius * (1 - shrink)
+    basis = np.array([(0, 0, 0), (0.5, 0.5, 0), (0.5, 0, 0.5), (0, 0.5, 0.5)])
+    idx = np.array([(i, j, k) for i in range(ncell) for j in range(ncell) for k in range(ncell)],
+                   float)
+    return ((idx[:, None, :] + basis[None]) * a).reshape(-1, 3) + 0.25 * a, a * ncell

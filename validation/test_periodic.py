@@ -33,6 +33,7 @@ from demcore.engine.simulation import Simulation
 from demcore.engine.state import Cell, Grains, Material, Walls
 from demcore.errors import StateError
 from theory.lattice import fcc_constants, fcc_k0
+from validation.scenes import fcc_lattice
 
 R = 2.0**-13  # [m]
 E, NU = 1e8, 0.25  # [Pa], k_s / k_n
@@ -42,19 +43,8 @@ D0 = 2 * R
 C33, C13 = fcc_constants(KN, KS, D0)  # [Pa]
 
 
-def fcc(ncell, shrink=1e-12):
-    """Positions of an FCC lattice of ncell^3 conventional cells, neighbours at 2R (1 -
-    shrink) (a tiny overlap, so that every contact exists at the first step), and the cell
-    length [m]."""
-    a = 2 * np.sqrt(2) * R * (1 - shrink)
-    basis = np.array([(0, 0, 0), (0.5, 0.5, 0), (0.5, 0, 0.5), (0, 0.5, 0.5)])
-    idx = np.array([(i, j, k) for i in range(ncell) for j in range(ncell) for k in range(ncell)],
-                   float)
-    return ((idx[:, None, :] + basis[None]) * a).reshape(-1, 3) + 0.25 * a, a * ncell
-
-
 def lattice(threads=1, ncell=3):
-    pos, length = fcc(ncell)
+    pos, length = fcc_lattice(ncell, R)
     grains = Grains.from_positions(pos, np.full(len(pos), R), 2650.0)
     box = Walls.box((0, 0, 0), (length,) * 3, young=E)
     return Simulation(grains, box, Material(young=E, ks_ratio=NU), 1e-8,
@@ -92,7 +82,7 @@ def test_fcc_lattice_has_its_springs_elastic_constants(two_strains):
 
 def test_lx_and_ly_stay_fixed_and_the_virial_is_the_stress(two_strains):
     (_, _, sim), _ = two_strains
-    length = fcc(3)[1]
+    length = fcc_lattice(3, R)[1]
     assert sim.cell.size[0] == sim.cell.size[1] == length
     sigma = stress(sim.pairs, sim.grains.radius, sim.cell)
     assert np.allclose(sim.cell.virial / sim.cell.volume(), np.diag(sigma), rtol=1e-12, atol=0)
@@ -116,7 +106,7 @@ def test_one_thread_and_two_give_the_same_bits():
         runs.append(sim)
     one, two = runs
     assert one.pairs.m > 1024 and one.features.periodic and one.features.servo
-    assert one.cell.size[2] < fcc(4)[1]  # the servo compressed the cell
+    assert one.cell.size[2] < fcc_lattice(4, R)[1]  # the servo compressed the cell
     for name in ("pos", "vel", "angvel", "ori", "force", "torque"):
         assert np.array_equal(getattr(one.grains, name), getattr(two.grains, name)), name
     assert np.array_equal(one.cell.size, two.cell.size)
@@ -150,7 +140,7 @@ def test_neighbour_search_finds_every_image_within_the_cut_off():
 
 
 def test_a_cell_narrower_than_twice_the_cut_off_is_refused():
-    pos, length = fcc(1)
+    pos, length = fcc_lattice(1, R)
     grains = Grains.from_positions(pos, np.full(len(pos), R), 2650.0)
     with pytest.raises(StateError, match="narrower than twice the largest cut-off"):
         Simulation(grains, Walls.box((0, 0, 0), (length,) * 3, young=E), Material(young=E),

@@ -22,6 +22,7 @@ from demcore.engine.cell import stress
 from demcore.engine.simulation import Simulation
 from demcore.engine.state import Cell, Grains, Material, Walls
 from theory.lattice import fcc_constants
+from validation.scenes import fcc_lattice
 
 R = 2.0**-13  # [m]
 E = 1e8  # [Pa]
@@ -88,9 +89,7 @@ def test_the_cell_face_stiffness_is_the_lattice_modulus():
     """An FCC lattice of normal springs (k_s = 0) in a periodic cell, its z face servoed by
     the stiffness law: the first step's gradient gives K_z = alpha |dF| / (|v| dt) =
     C33 Lx Ly / Lz."""
-    from validation.test_periodic import D0, KN, fcc
-
-    pos, length = fcc(3)
+    pos, length = fcc_lattice(3, R)
     grains = Grains.from_positions(pos, np.full(len(pos), R), 2650.0)
     sim = Simulation(grains, Walls.box((0, 0, 0), (length,) * 3, young=E),
                      Material(young=E, ks_ratio=0.0), DT, cell=Cell.box((length,) * 3),
@@ -109,5 +108,5 @@ def test_the_cell_face_stiffness_is_the_lattice_modulus():
     speed = sim.cell.vel_grad[2] * size[2]
     assert speed < 0  # the face closes in on a sample below its target
     k_face = 0.5 * abs(df) / (abs(speed) * DT)
-    c33 = fcc_constants(KN, 0.0, D0)[0]
+    c33 = fcc_constants(E * R, 0.0, 2 * R)[0]  # kn = 2E R1R2/(R1+R2), d0 = 2R
     assert k_face == pytest.approx(c33 * size[0] * size[1] / size[2], rel=1e-9)

@@ -39,9 +39,8 @@ def deposit_pair(sink, k, ij, f, torques, d, flags):
     periodic cell its virial -f_a d_a (d the branch vector) goes to its slot on any thread
     count, summed by :func:`add_virial` (a kernel whose multiplications may be fused with
     additions would add a product at once with other bits than a sum of stored products).
-    sink = (grain force, grain torque, cell
-    virial, slot force, slot torque1, slot torque2, slot virial); ij = (i, j); flags =
-    (scatter, periodic)."""
+    sink = (grain force, grain torque, cell virial, slot force, slot torque1, slot torque2,
+    slot virial); ij = (i, j); flags = (scatter, periodic)."""
     force, torque, virial, slot_f, slot_t1, slot_t2, slot_w = sink
     i, j = ij
     t1, t2 = torques

@@ -85,9 +85,9 @@ def make_stepper(features: Features, serial: bool = False):
     """Step kernel ``run(loop, m, t, integrator, gain, scratch, ref, counts) -> (steps done,
     status)`` for these features: loop = (nsteps, first step's number, every, resume); m the
     material view; t the :class:`Tables`; integrator a ``motion.Integrator``; gain the
-    servo's ``walls.Gain``; ref = (positions at the last neighbour rebuild, displacement allowed [m]);
-    counts (4,) the running counts of contacts made, bonds broken in tension and in shear,
-    contacts erased.
+    servo's ``walls.Gain``; ref = (positions at the last neighbour rebuild, displacement
+    allowed [m], cell lengths then); counts (4,) the running counts of contacts made, bonds
+    broken in tension and in shear, contacts erased.
 
     A step whose number is a multiple of ``every`` (> 0) returns PAUSED after its forces and
     servo, before its motion, with that step not counted; the call with ``resume`` then
@@ -179,10 +179,11 @@ class Simulation:
 
     dt [s]; gravity (3,) [m/s^2]; damping [-] (local non-viscous); kp [m/N] the servo's
     constant gain; servo_alpha [-] (> 0: the servo's gain follows the stiffness of the
-    contacts, ``walls.Gain``, with the floor servo_k_floor [N/m]); skin [m] Verlet skin; step: steps done so far; threads: worker threads (default: one
-    below 2000 grains, where a parallel launch costs more than it saves, else numba's
-    current thread count, which ``debond --threads`` sets; a setting of the run, not part of
-    the state: :meth:`from_state` takes the default again). Counters ``n_created``,
+    contacts, ``walls.Gain``, with the floor servo_k_floor [N/m]); skin [m] Verlet skin;
+    step: steps done so far; threads: worker threads (default: one below 2000 grains, where
+    a parallel launch costs more than it saves, else numba's current thread count, which
+    ``debond --threads`` sets; a setting of the run, not part of the state:
+    :meth:`from_state` takes the default again). Counters ``n_created``,
     ``n_broken_tension``, ``n_broken_shear`` accumulate over the run.
     """
 

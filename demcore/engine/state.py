@@ -41,6 +41,10 @@ class Table:
         """A copy of the table with its rows in the order ``rows`` (an index array)."""
         return type(self)(*(getattr(self, name)[rows] for name in self.View._fields))
 
+    def copy(self) -> "Table":
+        """A copy of the table (every array copied)."""
+        return type(self)(*(getattr(self, name).copy() for name in self.View._fields))
+
 
 def _view_type(cls) -> type:
     """The NamedTuple type ``<Table>View`` of a table's fields, in this module (numba's cache
@@ -215,7 +219,6 @@ class Pairs(Table):
     def m(self) -> int:
         return len(self.i)
 
-
     def renumbered(self, new_index) -> "Pairs":
         """The table with grain g called ``new_index[g]``: a pair whose grains change order is
         turned round so that i < j again (its normal, shear force, bending and image shift
@@ -223,7 +226,7 @@ class Pairs(Table):
         theta . n keeps its sign), rows in the old order."""
         i, j = new_index[self.i], new_index[self.j]
         turn = i > j
-        out = self.take(np.arange(self.m))
+        out = self.copy()
         out.i[:], out.j[:] = np.where(turn, j, i), np.where(turn, i, j)
         for name in ("normal", "fs", "bending", "shift"):
             getattr(out, name)[turn] *= -1
@@ -297,10 +300,9 @@ class Bonds(Table):
     def count(self, mode: int) -> int:
         return int(np.count_nonzero(self.mode == mode))
 
-
     def renumbered(self, new_index) -> "Bonds":
         """The table with grain g called ``new_index[g]`` (i < j kept)."""
-        out = self.take(np.arange(len(self.i)))
+        out = self.copy()
         i, j = new_index[self.i], new_index[self.j]
         out.i[:], out.j[:] = np.minimum(i, j), np.maximum(i, j)
         return out
