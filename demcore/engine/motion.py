@@ -37,7 +37,7 @@ def deposit_pair(sink, k, ij, f, torques, d, flags):
     table's order) added at once, else written into the pair's own slots for
     :func:`accumulate`, which adds them in the same order: the same bits either way. In a
     periodic cell its virial -f_a d_a (d the branch vector) goes to its slot on any thread
-    count, summed by :func:`add_virial` (a kernel whose multiplications may be fused with
+    count, summed by ``cell.pair_sums`` (a kernel whose multiplications may be fused with
     additions would add a product at once with other bits than a sum of stored products).
     sink = (grain force, grain torque, cell virial, slot force, slot torque1, slot torque2,
     slot virial); ij = (i, j); flags = (scatter, periodic)."""
@@ -79,45 +79,71 @@ def deposit_wall(sink, gi, wi, f, scatter):
         f_wall[gi, wi, 0], f_wall[gi, wi, 1], f_wall[gi, wi, 2] = f
 
 
+@njit(cache=True)
+def pairs_by_grain(pi, pj, n):
+    """Each grain's pairs in the table's order (for :func:`accumulate`): start (n+1,) int64
+    and entry (2M,) int32, grain g's pairs being ``entry[start[g]:start[g+1]]``, each
+    ``2 k`` where g is pair k's grain i and ``2 k + 1`` where it is grain j."""
+    start = np.zeros(n + 1, np.int64)
+    for k in range(len(pi)):
+        start[pi[k] + 1] += 1
+        start[pj[k] + 1] += 1
+    for g in range(n):
+        start[g + 1] += start[g]
+    fill = start[:-1].copy()
+    entry = np.empty(2 * len(pi), np.int32)
+    for k in range(len(pi)):
+        entry[fill[pi[k]]] = 2 * k
+        fill[pi[k]] += 1
+        entry[fill[pj[k]]] = 2 * k + 1
+        fill[pj[k]] += 1
+    return start, entry
+
+
 @njit
-def accumulate(p, out, g, w_force, virial, flags):
-    """Add the forces and torques of the real contacts (``p.active``) onto the grains, in the
-    table's order (bitwise reproducible). ``g.force``/``g.torque`` already hold the wall part.
-    flags = (walls, periodic): with walls, ``w_force`` (6, 3) [N] gets the sum of
-    ``out.f_wall`` over the grains, in grain order; in a periodic cell ``virial`` (3,) [N m]
-    gets the pairs' virials, in the table's order.
+def gather(lo, hi, active, slots, sums, by_grain):
+    """Add the real contacts' (``active``) slots onto grains lo..hi-1, each grain's in the
+    table's order (:func:`pairs_by_grain`): the additions, and so the bits, of the pairs
+    scattered onto their grains one after the other. slots = (force on grain i, torque on
+    i, torque on j) (M, 3); sums = (grain force, grain torque) (N, 3)."""
+    slot_f, slot_t1, slot_t2 = slots
+    force, torque = sums
+    start, entry = by_grain
+    for g in range(lo, hi):
+        for e in range(start[g], start[g + 1]):
+            k = entry[e] >> 1
+            if active[k] == 0:
+                continue
+            if entry[e] & 1 == 0:
+                for c in range(3):
+                    force[g, c] += slot_f[k, c]
+                    torque[g, c] += slot_t1[k, c]
+            else:
+                for c in range(3):
+                    force[g, c] -= slot_f[k, c]
+                    torque[g, c] += slot_t2[k, c]
+
+
+@njit(parallel=True)
+def accumulate(p, out, g, w_force, walls):
+    """Add the forces and torques of the real contacts (``p.active``) onto the grains, grain
+    by grain in parallel (:func:`gather`, each grain's pairs in the table's order: bitwise
+    reproducible). ``g.force``/``g.torque`` already hold the wall part. With ``walls``,
+    ``w_force`` (6, 3) [N] gets the sum of ``out.f_wall`` over the grains, in grain order.
     """
-    walls, periodic = flags
-    force, torque, f_wall = g.force, g.torque, out.f_wall
-    slot_f, slot_t1, slot_t2 = out.force, out.torque1, out.torque2
-    for k in range(len(p.i)):
-        if p.active[k] == 0:
-            continue
-        i, j = p.i[k], p.j[k]
-        for c in range(3):
-            force[i, c] += slot_f[k, c]
-            force[j, c] -= slot_f[k, c]
-            torque[i, c] += slot_t1[k, c]
-            torque[j, c] += slot_t2[k, c]
-    if periodic:
-        add_virial(p, out, virial)
+    n = len(g.mass)
+    nc = chunks(n)
+    active, slots, sums = p.active, (out.force, out.torque1, out.torque2), (g.force, g.torque)
+    by_grain = (out.start, out.entry)
+    for c in prange(nc):
+        gather(c * n // nc, (c + 1) * n // nc, active, slots, sums, by_grain)
     if walls:
+        f_wall = out.f_wall
         w_force[:, :] = 0.0
         for gi in range(f_wall.shape[0]):
             for w in range(6):
                 for c in range(3):
                     w_force[w, c] += f_wall[gi, w, c]
-
-
-@njit
-def add_virial(p, out, virial):
-    """Add the real contacts' virial slots ``out.virial`` (M, 3) [N m] onto the cell's
-    ``virial`` (3,), in the table's order."""
-    active, slot_w = p.active, out.virial
-    for k in range(len(active)):
-        if active[k] != 0:
-            for c in range(3):
-                virial[c] += slot_w[k, c]
 
 
 @njit(inline="always")

@@ -5,8 +5,9 @@ Per step, in this order (YADE's engine list, ``ForceResetter`` to ``NewtonIntegr
 
     force, torque = wall part       # contact.sphere_wall_forces (sets them)
     pair forces and torques         # contact.sphere_sphere_forces (each pair its own slot)
-    force, torque += pair part      # motion.accumulate, fixed order
-    wall velocities from the servo  # walls.servo (only in scenes with a servo)
+    force, torque += pair part      # motion.accumulate, each grain's pairs in table order
+    the cell's virial, stiffness    # cell.pair_sums (periodic cell), chunks in order
+    wall velocities from the servo  # walls.servo, cell.servo (only in scenes with a servo)
     leapfrog of grains and walls    # motion.newton
     stop early if a grain moved by more than half the skin (neighbour rebuild) or is not finite
 
@@ -32,13 +33,14 @@ import numpy as np
 from demcore.engine import neighbours
 from demcore.engine.contact import (grains_walls, pair_contacts, pair_stiffness,
                                     sphere_sphere_forces, sphere_wall_forces, wall_stiffness)
-from demcore.engine.jit import njit
-from demcore.engine.motion import (Integrator, accumulate, add_virial, critical_timestep,
-                                   leapfrog, move_walls, newton)
+from demcore.engine.jit import chunks, njit
+from demcore.engine.motion import (Integrator, accumulate, critical_timestep, leapfrog,
+                                   move_walls, newton, pairs_by_grain)
 from demcore.engine.neighbours import max_displacement
 from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Cell, Grains, Material, Pairs,
                                   Tables, WallContacts, Walls, from_arrays, to_arrays)
 from demcore.engine.cell import advance as advance_cell
+from demcore.engine.cell import pair_sums, pair_sums_parallel
 from demcore.engine.cell import servo as cell_servo
 from demcore.engine.walls import Gain, servo
 from demcore.errors import InstabilityError, StateError
@@ -56,15 +58,22 @@ class Status(enum.IntEnum):
 
 
 class Scratch(NamedTuple):
-    """Per-step slots the kernels write and ``motion.accumulate`` reads: each pair's force on
-    grain i and torques on i and j (M, 3) [N, N m], each grain's force on each wall (N, 6, 3)
-    [N], each pair's virial (M, 3) [N m] (a periodic cell's; (0, 3) otherwise)."""
+    """Per-step slots the kernels write and ``motion.accumulate`` and ``cell.pair_sums``
+    read: each pair's force on grain i and torques on i and j (M, 3) [N, N m], each grain's
+    force on each wall (N, 6, 3) [N], each pair's virial (M, 3) [N m] (a periodic cell's;
+    (0, 3) otherwise); each grain's pairs (``motion.pairs_by_grain``: start (N+1,), entry
+    (2M,)); the cell's sums per chunk of pairs, part (chunks, 6), and the faces'
+    stiffnesses (3,) [N/m] (``cell.pair_sums``)."""
 
     force: np.ndarray
     torque1: np.ndarray
     torque2: np.ndarray
     f_wall: np.ndarray
     virial: np.ndarray
+    start: np.ndarray
+    entry: np.ndarray
+    part: np.ndarray
+    stiffness: np.ndarray
 
 
 class Features(NamedTuple):
@@ -101,7 +110,6 @@ def make_stepper(features: Features, serial: bool = False):
     SERIAL = bool(serial)
     PAIR_FLAGS = (MOMENTS, BONDS, PERIODIC, SERIAL)
     MOTION_FLAGS = (GRAVITY, DAMPING, MOMENTS, PERIODIC)
-    SUMS = (not PERIODIC, PERIODIC)  # accumulate: the walls' forces, the cell's virial
 
     # The loop of more threads is not cached on disk: a cached caller of cached parallel
     # kernels can crash when loaded in a later process (numba issues #8578, #10128). The
@@ -114,6 +122,7 @@ def make_stepper(features: Features, serial: bool = False):
         pos_ref, max_move, size_ref = ref
         g, w, cell = t.grains, t.walls, t.cell
         dt = integrator.dt
+        stiffness = SERVO and gain.alpha > 0.0  # the cell's faces' stiffness law
         for s in range(nsteps):
             step = step0 + s
             if not (resume and s == 0):
@@ -130,20 +139,22 @@ def make_stepper(features: Features, serial: bool = False):
                         0, len(t.pairs.i), (step, dt), m, (g, t.pairs, t.bonds, cell), scratch,
                         PAIR_FLAGS)
                     if PERIODIC:
-                        add_virial(t.pairs, scratch, cell.virial)
+                        pair_sums(t.pairs, scratch, g.radius, cell, stiffness)
                 else:
                     if not PERIODIC:
                         sphere_wall_forces(dt, m, g, w, t.wall_contacts, scratch.f_wall)
                     made, tens, shear, erased = sphere_sphere_forces(
                         (step, dt), m, g, t.pairs, t.bonds, cell, scratch, PAIR_FLAGS[:3])
-                    accumulate(t.pairs, scratch, g, w.force, cell.virial, SUMS)
+                    accumulate(t.pairs, scratch, g, w.force, not PERIODIC)
+                    if PERIODIC:
+                        pair_sums_parallel(t.pairs, scratch, g.radius, cell, stiffness)
                 counts[0] += made
                 counts[1] += tens
                 counts[2] += shear
                 counts[3] += erased
                 if SERVO:
                     if PERIODIC:
-                        cell_servo(cell, gain, dt, t.pairs, g.radius)
+                        cell_servo(cell, gain, dt, scratch.stiffness)
                     else:
                         servo(w, t.wall_contacts, gain, dt, g)
                 if every > 0 and step % every == 0:
@@ -234,7 +245,9 @@ class Simulation:
         self._scratch = Scratch(np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)),
                                 np.zeros((n_pairs, 3)),
                                 np.zeros((0 if cell.periodic else g.n, 6, 3)),
-                                np.zeros((n_pairs if cell.periodic else 0, 3)))
+                                np.zeros((n_pairs if cell.periodic else 0, 3)),
+                                *pairs_by_grain(self.pairs.i, self.pairs.j, g.n),
+                                np.zeros((chunks(n_pairs), 6)), np.zeros(3))
 
     def sort_grains(self) -> np.ndarray:
         """Renumber the grains in cell order (``neighbours.cell_order``, cells of the cut-off
