@@ -138,7 +138,7 @@ def profile(path, steps):
     """Time per step of each kernel of the one-thread step loop (see the module docstring).
     Each is timed on a fresh copy of the scene (a kernel called alone leaves the state as the
     step would not: the leapfrog without new forces, the law without motion)."""
-    from demcore.engine.contact import grains_walls, pair_contacts
+    from demcore.engine.contact import grains_walls, sphere_sphere_pass
     from demcore.engine.motion import Integrator, leapfrog, move_walls
     from demcore.engine.neighbours import max_displacement
 
@@ -150,15 +150,14 @@ def profile(path, steps):
 
     def kernels(sim):
         f = sim.features
-        m, t, out, n, npair = (sim.material.view(), sim.tables(), sim._scratch, sim.grains.n,
-                               sim.pairs.m)
+        m, t, out, n = sim.material.view(), sim.tables(), sim._scratch, sim.grains.n
         g, w = t.grains, t.walls
         integrator = Integrator(sim.dt, sim.gravity, sim.damping)
 
         def pairs(moments):
-            return lambda: pair_contacts(0, npair, (sim.step, sim.dt), m,
-                                         (g, t.pairs, t.bonds, t.cell), out,
-                                         (moments, f.bonds, f.periodic, True))
+            return lambda: sphere_sphere_pass((sim.step, sim.dt), m,
+                                              (g, t.pairs, t.bonds, t.cell), out,
+                                              (moments, f.bonds, f.periodic, True, False))
 
         return {
             "walls (grains_walls)": (lambda: grains_walls(0, n, sim.dt, m,

@@ -24,11 +24,8 @@ their positions are never wrapped. A step:
    :math:`v \\mathrel{+}= (\\dot\\varepsilon - \\dot\\varepsilon') x` when the gradient
    changes; :math:`\\dot\\varepsilon'` the gradient of the previous motion step).
 """
-import math
 
 import numpy as np
-
-from numba import prange
 
 from demcore.engine.jit import njit
 from demcore.engine.walls import gain_kp, servo_speed
@@ -66,27 +63,10 @@ def advance(cell, dt):
 
 
 @njit
-def _pair_part(lo, hi, p, slot_w, radius, stiffness, part):
-    """Pairs lo..hi-1's share of :func:`pair_sums`: part[0:3] their virial slots [N m],
-    with ``stiffness`` part[3:6] their sum of k_n n_a^4 l^2 [N m^2] (view p, radius (N,) [m])."""
-    active, pi, pj, kn, normal, un = p.active, p.i, p.j, p.kn, p.normal, p.un
-    for k in range(lo, hi):
-        if active[k] == 0:
-            continue
-        for a in range(3):
-            part[a] += slot_w[k, a]
-        if stiffness:
-            length = radius[pi[k]] + radius[pj[k]] - un[k]
-            kl2 = kn[k] * length * length
-            for a in range(3):
-                n2 = normal[k, a] * normal[k, a]
-                part[3 + a] += kl2 * n2 * n2
-
-
-@njit(inline="always")
-def _reduce(part, cell, stiffness):
-    """Add the chunks' parts (in their order) onto the cell's virial and into the faces'
-    stiffnesses K_a = (sum k_n n_a^4 l^2) / L_a^2 [N/m] (:func:`servo`)."""
+def add_sums(part, cell, stiffness):
+    """Add the pair chunks' sums (``contact.pair_contacts``: part (chunks, 6), in the chunks'
+    order) onto the cell's virial W_a [N m] and into the faces' stiffnesses
+    K_a = (sum k_n n_a^4 l^2) / L_a^2 [N/m] (``stiffness`` (3,), :func:`servo`)."""
     size, virial = cell.size, cell.virial
     for a in range(3):
         stiffness[a] = 0.0
@@ -99,35 +79,6 @@ def _reduce(part, cell, stiffness):
 
 
 @njit
-def pair_sums(p, out, radius, cell, stiffness):
-    """The step's sums over the real contacts of the cell's pairs (view p): their virials
-    (``out.virial``, each pair's slot) onto ``cell.virial`` [N m] and, with ``stiffness``
-    (the servo's stiffness law), the faces' stiffnesses ``out.stiffness`` (3,) [N/m] of
-    :func:`servo`. Summed chunk by chunk (``jit.chunks`` of the table, ``out.part``) and
-    the chunks in order, as :func:`pair_sums_parallel`: the same bits."""
-    part = out.part
-    part[:, :] = 0.0
-    n = len(p.active)
-    nc = part.shape[0]
-    for c in range(nc):
-        _pair_part(c * n // nc, (c + 1) * n // nc, p, out.virial, radius, stiffness, part[c])
-    _reduce(part, cell, out.stiffness)
-
-
-@njit(parallel=True)
-def pair_sums_parallel(p, out, radius, cell, stiffness):
-    """:func:`pair_sums` with the chunks in parallel (the same bits)."""
-    part = out.part
-    part[:, :] = 0.0
-    n = len(p.active)
-    nc = part.shape[0]
-    slot_w = out.virial
-    for c in prange(nc):
-        _pair_part(c * n // nc, (c + 1) * n // nc, p, slot_w, radius, stiffness, part[c])
-    _reduce(part, cell, out.stiffness)
-
-
-@njit
 def servo(cell, gain, dt, stiffness):
     """Set the velocity gradient [1/s] of every servo-driven face (view ``cell``) from the
     step's face force F_a = W_a / L_a, with the walls' law and :class:`~demcore.engine.walls.Gain`
@@ -135,7 +86,7 @@ def servo(cell, gain, dt, stiffness):
     normal, eps'_a = v / L_a.
 
     The stiffness law takes the faces' stiffnesses ``stiffness`` (3,), K_a = dF_a / dL_a
-    [N/m] of the contacts under the cell's affine stretch along a (:func:`pair_sums`): a
+    [N/m] of the contacts under the cell's affine stretch along a (:func:`add_sums`): a
     contact of branch length l = R_i + R_j - u_n and normal n changes its overlap by
     -n_a^2 l dL_a / L_a, so
 

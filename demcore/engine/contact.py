@@ -218,22 +218,31 @@ def _moments(th, n, ktw, kr):
 
 # --- the kernels --------------------------------------------------------------------------------
 @njit(fastmath=FUSED)
-def pair_contacts(lo, hi, clock, m, t, out, flags):
-    """One step of sphere-sphere pairs lo..hi-1: geometry, birth, law; hands each real
-    contact's force and torques to ``motion.deposit_pair`` and returns the counts (created,
-    broken in tension, broken in shear, erased).
+def pair_contacts(chunk, clock, m, t, out, flags):
+    """One step of the sphere-sphere pairs of chunk = (c, nc), the c-th of the table's nc
+    chunks (``jit.chunks``): geometry, birth, law; hands each real contact's force and
+    torques to ``motion.deposit_pair`` and returns the counts (created, broken in tension,
+    broken in shear, erased).
+
+    In a periodic cell it writes the chunk's sums into ``out.part[c]``: the virial
+    :math:`W_a = -\\sum f_a d_a` [N m] (f the force on grain i, d the branch vector) and,
+    with ``stiffness`` (the servo's stiffness law), :math:`\\sum k_n n_a^4 l^2` [N m^2]
+    (``cell.servo``), each summed in the table's order; ``cell.add_sums`` adds the chunks
+    in their order. The same code on every thread count: the same bits.
 
     clock = (step number, dt [s]); m: the material (:class:`~demcore.engine.state.Material`
     view); t = (grains, pairs, bonds, cell) views; out: the scratch slots; flags =
-    (moments, bonds, periodic, scatter). A pair not in contact is tested
+    (moments, bonds, periodic, scatter, stiffness). A pair not in contact is tested
     (|d| <= R1 + R2 creates a contact, with stiffnesses from the material's current
     ``young`` [Pa] and friction ``mu``); a real contact is updated without distance test,
     as YADE. The arrays are taken out of the records once, here: a record handed to a helper
     inside the loop costs numba a reference count per array and call.
     """
-    moments, bonds, periodic, scatter = flags
+    moments, bonds, periodic, scatter, stiffness = flags
+    c_index, nc = chunk
     step, dt = clock
     g, p, b, cell = t
+    lo, hi = c_index * len(p.i) // nc, (c_index + 1) * len(p.i) // nc
     pos, vel, angvel, ori, radius = g.pos, g.vel, g.angvel, g.ori, g.radius
     force, torque = g.force, g.torque
     pi, pj, active, born, normal, fs = p.i, p.j, p.active, p.born, p.normal, p.fs
@@ -241,8 +250,9 @@ def pair_contacts(lo, hi, clock, m, t, out, flags):
     p_fn, p_un, twist, bending, bond, shift = p.fn, p.un, p.twist, p.bending, p.bond, p.shift
     b_area, b_mode, b_step = b.area, b.mode, b.step
     size, rate = cell.size, cell.rate
-    sink = (force, torque, cell.virial, out.force, out.torque1, out.torque2, out.virial)
+    sink = (force, torque, out.force, out.torque1, out.torque2)
     n_new = n_tension = n_shear = n_erased = 0
+    vir0 = vir1 = vir2 = stiff0 = stiff1 = stiff2 = 0.0
     for k in range(lo, hi):
         i, j = pi[k], pj[k]
         d, dist2 = _separation(row3(pos, i), row3(pos, j), k, shift, size, periodic)
@@ -307,29 +317,58 @@ def pair_contacts(lo, hi, clock, m, t, out, flags):
             bending[k, 0], bending[k, 1], bending[k, 2] = bend
         torques = ((arm1 * c[0] - mx, arm1 * c[1] - my, arm1 * c[2] - mz),
                    (arm2 * c[0] + mx, arm2 * c[1] + my, arm2 * c[2] + mz))
-        deposit_pair(sink, k, (i, j), (fx, fy, fz), torques, d, (scatter, periodic))
+        deposit_pair(sink, k, (i, j), (fx, fy, fz), torques, scatter)
+        if periodic:
+            vir0 -= fx * d[0]
+            vir1 -= fy * d[1]
+            vir2 -= fz * d[2]
+            if stiffness:
+                kl2 = kn[k] * (rsum - u) * (rsum - u)
+                stiff0 += kl2 * (n[0] * n[0]) * (n[0] * n[0])
+                stiff1 += kl2 * (n[1] * n[1]) * (n[1] * n[1])
+                stiff2 += kl2 * (n[2] * n[2]) * (n[2] * n[2])
+    if periodic:
+        part = out.part
+        part[c_index, 0], part[c_index, 1], part[c_index, 2] = vir0, vir1, vir2
+        part[c_index, 3], part[c_index, 4], part[c_index, 5] = stiff0, stiff1, stiff2
+    return n_new, n_tension, n_shear, n_erased
+
+
+@njit
+def sphere_sphere_pass(clock, m, t, out, flags):
+    """Advance every sphere-sphere pair by one step on one thread: :func:`pair_contacts`
+    chunk after chunk (t = (grains, pairs, bonds, cell) views; flags as its). Returns the
+    step's counts (created, broken in tension, broken in shear, erased)."""
+    nc = out.part.shape[0]
+    n_new = n_tension = n_shear = n_erased = 0
+    for c in range(nc):
+        new, tension, shear, erased = pair_contacts((c, nc), clock, m, t, out, flags)
+        n_new += new
+        n_tension += tension
+        n_shear += shear
+        n_erased += erased
     return n_new, n_tension, n_shear, n_erased
 
 
 @njit(parallel=True)
 def sphere_sphere_forces(clock, m, g, p, b, cell, out, features):
     """Advance every sphere-sphere pair by one step (as :func:`pair_contacts`; ``features``
-    = (moments, bonds, periodic), constants of the caller). Returns the step's counts
-    (created, broken in tension, broken in shear, erased).
+    = (moments, bonds, periodic, stiffness)). Returns the step's counts (created, broken in
+    tension, broken in shear, erased).
 
     The pairs are cut into :func:`~demcore.engine.jit.chunks` (their number depends on the
-    table's length only), each run by :func:`pair_contacts`, a function of its own: numba
-    (0.68.1, issues #5872, #7135, #10338) loses writes made through a NamedTuple's arrays in
-    a parallel loop body, and one call per chunk costs nothing per contact. The tables come
+    table's length only: ``out.part``'s rows), each run by :func:`pair_contacts`, a function
+    of its own: numba (0.68.1, issues #5872, #7135, #10338) loses writes made through a
+    NamedTuple's arrays in a parallel loop body, and one call per chunk costs nothing per
+    contact. The tables come
     as flat records: a parallel function cannot take a record of records apart.
     """
-    n = len(p.i)
-    nc = chunks(n)
+    nc = out.part.shape[0]
     n_new = n_tension = n_shear = n_erased = 0
+    flags = (features[0], features[1], features[2], False, features[3])
     for c in prange(nc):
-        new, tension, shear, erased = pair_contacts(
-            c * n // nc, (c + 1) * n // nc, clock, m, (g, p, b, cell), out,
-            (features[0], features[1], features[2], False))
+        new, tension, shear, erased = pair_contacts((c, nc), clock, m, (g, p, b, cell), out,
+                                                    flags)
         n_new += new
         n_tension += tension
         n_shear += shear

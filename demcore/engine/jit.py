@@ -51,7 +51,10 @@ uses it (one rounding instead of two, the CPU's FMA). Every result stays within 
 two per operation of the plain evaluation; NaN and infinity keep their IEEE meaning (the
 step loop's finiteness test relies on it), and the operations are not reordered. The same
 kernel code runs on one thread and on more (``motion.deposit_pair``), so both give the same
-bits; the pair geometry (``contact._separation``) and the sums of stored slots are plain."""
+bits; the pair geometry (``contact._separation``) and the sums of stored slots are plain.
+A sum over the pairs (the periodic cell's virial) is taken per chunk of the table
+(:func:`chunks`) inside the fused kernel and the chunks' sums added in order: the same code
+on any thread count."""
 
 
 def njit(fn=None, **extra):

@@ -31,20 +31,15 @@ class Integrator(NamedTuple):
 
 
 @njit(inline="always")
-def deposit_pair(sink, k, ij, f, torques, d, flags):
+def deposit_pair(sink, k, ij, f, torques, scatter):
     """Hand pair k's force f on grain i (grain j gets -f) and its torques (t1 on i, t2 on j)
-    to the sums (3-tuples [N], [N m], [m]): with ``scatter`` (one thread, the pairs in the
+    to the sums (3-tuples [N], [N m]): with ``scatter`` (one thread, the pairs in the
     table's order) added at once, else written into the pair's own slots for
-    :func:`accumulate`, which adds them in the same order: the same bits either way. In a
-    periodic cell its virial -f_a d_a (d the branch vector) goes to its slot on any thread
-    count, summed by ``cell.pair_sums`` (a kernel whose multiplications may be fused with
-    additions would add a product at once with other bits than a sum of stored products).
-    sink = (grain force, grain torque, cell virial, slot force, slot torque1, slot torque2,
-    slot virial); ij = (i, j); flags = (scatter, periodic)."""
-    force, torque, virial, slot_f, slot_t1, slot_t2, slot_w = sink
+    :func:`accumulate`, which adds them in the same order: the same bits either way.
+    sink = (grain force, grain torque, slot force, slot torque1, slot torque2); ij = (i, j)."""
+    force, torque, slot_f, slot_t1, slot_t2 = sink
     i, j = ij
     t1, t2 = torques
-    scatter, periodic = flags
     if scatter:
         force[i, 0] += f[0]
         force[i, 1] += f[1]
@@ -60,9 +55,6 @@ def deposit_pair(sink, k, ij, f, torques, d, flags):
         for a in range(3):
             slot_t1[k, a] = t1[a]
             slot_t2[k, a] = t2[a]
-    if periodic:
-        for a in range(3):
-            slot_w[k, a] = -(f[a] * d[a])
 
 
 @njit(inline="always")

@@ -6,7 +6,7 @@ Per step, in this order (YADE's engine list, ``ForceResetter`` to ``NewtonIntegr
     force, torque = wall part       # contact.sphere_wall_forces (sets them)
     pair forces and torques         # contact.sphere_sphere_forces (each pair its own slot)
     force, torque += pair part      # motion.accumulate, each grain's pairs in table order
-    the cell's virial, stiffness    # cell.pair_sums (periodic cell), chunks in order
+    the cell's virial, stiffness    # cell.add_sums (periodic cell), chunks in order
     wall velocities from the servo  # walls.servo, cell.servo (only in scenes with a servo)
     leapfrog of grains and walls    # motion.newton
     stop early if a grain moved by more than half the skin (neighbour rebuild) or is not finite
@@ -31,8 +31,8 @@ import numba
 import numpy as np
 
 from demcore.engine import neighbours
-from demcore.engine.contact import (grains_walls, pair_contacts, pair_stiffness,
-                                    sphere_sphere_forces, sphere_wall_forces, wall_stiffness)
+from demcore.engine.contact import (grains_walls, pair_stiffness, sphere_sphere_forces,
+                                    sphere_sphere_pass, sphere_wall_forces, wall_stiffness)
 from demcore.engine.jit import chunks, njit
 from demcore.engine.motion import (Integrator, accumulate, critical_timestep, leapfrog,
                                    move_walls, newton, pairs_by_grain)
@@ -40,7 +40,7 @@ from demcore.engine.neighbours import max_displacement
 from demcore.engine.state import (BROKEN_CHEMICAL, INTACT, Bonds, Cell, Grains, Material, Pairs,
                                   Tables, WallContacts, Walls, from_arrays, to_arrays)
 from demcore.engine.cell import advance as advance_cell
-from demcore.engine.cell import pair_sums, pair_sums_parallel
+from demcore.engine.cell import add_sums
 from demcore.engine.cell import servo as cell_servo
 from demcore.engine.walls import Gain, servo
 from demcore.errors import InstabilityError, StateError
@@ -58,18 +58,16 @@ class Status(enum.IntEnum):
 
 
 class Scratch(NamedTuple):
-    """Per-step slots the kernels write and ``motion.accumulate`` and ``cell.pair_sums``
+    """Per-step slots the kernels write and ``motion.accumulate`` and ``cell.add_sums``
     read: each pair's force on grain i and torques on i and j (M, 3) [N, N m], each grain's
-    force on each wall (N, 6, 3) [N], each pair's virial (M, 3) [N m] (a periodic cell's;
-    (0, 3) otherwise); each grain's pairs (``motion.pairs_by_grain``: start (N+1,), entry
-    (2M,)); the cell's sums per chunk of pairs, part (chunks, 6), and the faces'
-    stiffnesses (3,) [N/m] (``cell.pair_sums``)."""
+    force on each wall (N, 6, 3) [N]; each grain's pairs (``motion.pairs_by_grain``: start
+    (N+1,), entry (2M,)); the periodic cell's sums per chunk of pairs, part (chunks, 6)
+    (``contact.pair_contacts``), and the faces' stiffnesses (3,) [N/m]."""
 
     force: np.ndarray
     torque1: np.ndarray
     torque2: np.ndarray
     f_wall: np.ndarray
-    virial: np.ndarray
     start: np.ndarray
     entry: np.ndarray
     part: np.ndarray
@@ -108,7 +106,6 @@ def make_stepper(features: Features, serial: bool = False):
     the slots or a parallel launch."""
     MOMENTS, BONDS, GRAVITY, DAMPING, SERVO, PERIODIC = (bool(f) for f in features)
     SERIAL = bool(serial)
-    PAIR_FLAGS = (MOMENTS, BONDS, PERIODIC, SERIAL)
     MOTION_FLAGS = (GRAVITY, DAMPING, MOMENTS, PERIODIC)
 
     # The loop of more threads is not cached on disk: a cached caller of cached parallel
@@ -122,7 +119,8 @@ def make_stepper(features: Features, serial: bool = False):
         pos_ref, max_move, size_ref = ref
         g, w, cell = t.grains, t.walls, t.cell
         dt = integrator.dt
-        stiffness = SERVO and gain.alpha > 0.0  # the cell's faces' stiffness law
+        stiffness = SERVO and PERIODIC and gain.alpha > 0.0  # the faces' stiffness law
+        pair_flags = (MOMENTS, BONDS, PERIODIC, SERIAL, stiffness)
         for s in range(nsteps):
             step = step0 + s
             if not (resume and s == 0):
@@ -135,19 +133,17 @@ def make_stepper(features: Features, serial: bool = False):
                         w.force[:, :] = 0.0
                         grains_walls(0, len(g.radius), dt, m, (g, w, t.wall_contacts),
                                      scratch.f_wall, True)
-                    made, tens, shear, erased = pair_contacts(
-                        0, len(t.pairs.i), (step, dt), m, (g, t.pairs, t.bonds, cell), scratch,
-                        PAIR_FLAGS)
-                    if PERIODIC:
-                        pair_sums(t.pairs, scratch, g.radius, cell, stiffness)
+                    made, tens, shear, erased = sphere_sphere_pass(
+                        (step, dt), m, (g, t.pairs, t.bonds, cell), scratch, pair_flags)
                 else:
                     if not PERIODIC:
                         sphere_wall_forces(dt, m, g, w, t.wall_contacts, scratch.f_wall)
                     made, tens, shear, erased = sphere_sphere_forces(
-                        (step, dt), m, g, t.pairs, t.bonds, cell, scratch, PAIR_FLAGS[:3])
+                        (step, dt), m, g, t.pairs, t.bonds, cell, scratch,
+                        (MOMENTS, BONDS, PERIODIC, stiffness))
                     accumulate(t.pairs, scratch, g, w.force, not PERIODIC)
-                    if PERIODIC:
-                        pair_sums_parallel(t.pairs, scratch, g.radius, cell, stiffness)
+                if PERIODIC:
+                    add_sums(scratch.part, cell, scratch.stiffness)
                 counts[0] += made
                 counts[1] += tens
                 counts[2] += shear
@@ -245,7 +241,6 @@ class Simulation:
         self._scratch = Scratch(np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)),
                                 np.zeros((n_pairs, 3)),
                                 np.zeros((0 if cell.periodic else g.n, 6, 3)),
-                                np.zeros((n_pairs if cell.periodic else 0, 3)),
                                 *pairs_by_grain(self.pairs.i, self.pairs.j, g.n),
                                 np.zeros((chunks(n_pairs), 6)), np.zeros(3))
 
