@@ -2,6 +2,7 @@
 
     python benchmarks/bench_boundary.py walls WALLS.sample.npz PERIODIC.sample.npz [--rounds R]
     python benchmarks/bench_boundary.py size PERIODIC.sample.npz [--copies 10] [--steps S]
+        [--rounds R]
 
 ``walls``: two prepared samples of the same grain count (``debond run --prepare-only``, one
 with ``--set boundary=periodic``), each advanced as the dissolution advances it
@@ -13,10 +14,10 @@ time per step (the best round of each). The last line reads ``ratio: X``.
 ``size``: a periodic sample and ``copies`` of it side by side along x in a cell ``copies``
 times as long (numbered in cell order, ``Simulation.sort_grains``; the contacts made afresh
 from the overlaps, the bonded share of the sample's contacts bonded again with its bond
-surfaces), stepped by ``Simulation.run`` on one thread
-and on two: the time per contact and step of each size, the ratio of the large to the small,
-the two-thread speed-up of the large one (bitwise the same state), and the memory of the
-state per grain (every table's arrays and the step's scratch slots).
+surfaces), stepped by ``Simulation.run`` on one thread and on two, in alternating rounds
+(the best round of each): the time per contact and step of each size, the ratio of the
+large to the small, the two-thread speed-up of the large one (bitwise the same state), and
+the memory of the state per grain (every table's arrays and the step's scratch slots).
 """
 from __future__ import annotations
 
@@ -103,19 +104,24 @@ def _time(sim, steps, threads):
     return (time.perf_counter() - t) / steps
 
 
-def size_scaling(path, copies, steps):
+def size_scaling(path, copies, steps, rounds):
     small, large = replicated(path, 1), replicated(path, copies)
+    best = {"small": np.inf, "large": np.inf}
+    for _ in range(rounds):  # alternating rounds, the best of each (a round only slows)
+        for name, sim in (("small", small), ("large", large)):
+            best[name] = min(best[name], _time(sim, steps, 1))
     per = {}
     for name, sim in (("small", small), ("large", large)):
         contacts = int(sim.pairs.active.sum())
-        dt = _time(sim, steps, 1)
-        per[name] = dt / contacts
+        per[name] = best[name] / contacts
         print(f"{name}: {sim.grains.n} grains, {contacts} contacts, {len(sim.bonds.area)} bonds: "
-              f"{dt * 1e6:.0f} us/step, {per[name] * 1e9:.1f} ns per contact and step, "
+              f"{best[name] * 1e6:.0f} us/step, {per[name] * 1e9:.1f} ns per contact and step, "
               f"{_memory(sim) / sim.grains.n:.0f} bytes per grain")
     print(f"cost per contact, large / small: {per['large'] / per['small']:.3f}")
     one, two = replicated(path, copies), replicated(path, copies)
-    t1, t2 = _time(one, steps, 1), _time(two, steps, 2)
+    t1 = t2 = np.inf
+    for _ in range(rounds):
+        t1, t2 = min(t1, _time(one, steps, 1)), min(t2, _time(two, steps, 2))
     same = np.array_equal(one.grains.pos, two.grains.pos)
     print(f"two threads: {t1 / t2:.2f}x one thread on {one.grains.n} grains "
           f"(bitwise the same: {same})")
@@ -133,11 +139,12 @@ def main(argv=None):
     s.add_argument("periodic")
     s.add_argument("--copies", type=int, default=10)
     s.add_argument("--steps", type=int, default=300)
+    s.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
     if args.what == "walls":
         walls_against_periodic(args.walls, args.periodic, args.steps, args.rounds)
     else:
-        size_scaling(args.periodic, args.copies, args.steps)
+        size_scaling(args.periodic, args.copies, args.steps, args.rounds)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,10 @@
 """The size study with both boundaries: final k0 against N, walls and periodic cell.
 
-    python benchmarks/size_boundaries.py RESULTS_DIR [--walls docs/study_size/size.csv]
-        [-o docs/periodic_size]
+    python benchmarks/size_boundaries.py RESULTS_DIR [RESULTS_DIR ...]
+        [--walls docs/study_size/size.csv] [-o docs/periodic_size]
 
-RESULTS_DIR is the sweep of ``studies/size_periodic.toml`` (its ``*.nc`` files, read
-directly); ``--walls`` the table of ``studies/size.toml`` (N 200-3000 between walls, as
+RESULTS_DIR is a sweep of ``studies/size_periodic.toml`` (its ``*.nc`` files, read
+directly; several folders are read together, e.g. one variant swept later); ``--walls`` the table of ``studies/size.toml`` (N 200-3000 between walls, as
 ``debond report`` writes it). Prints three markdown tables: the final k0 against N per
 boundary (mean, sd, n, and the difference from the largest N with its 95 % interval and the
 verdict of ``reports.size.stands_for``); the smallest N that stands for the largest, per case
@@ -27,12 +27,13 @@ sys.path.insert(0, str(ROOT))
 from reports.size import stands_for, summary, welch  # noqa: E402
 
 
-def load(folder):
-    """{(cementation, k0_init, boundary): {N: [final k0 of each complete seed]}}."""
+def load(folders):
+    """{(cementation, k0_init, boundary): {N: [final k0 of each complete seed]}} of the
+    results in ``folders``."""
     import xarray as xr
 
     out = {}
-    for path in glob.glob(f"{folder}/*.nc"):
+    for path in sorted(p for folder in folders for p in glob.glob(f"{folder}/*.nc")):
         with xr.open_dataset(path) as ds:
             if ds.attrs.get("status") != "complete":
                 continue
@@ -45,7 +46,7 @@ def load(folder):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("results")
+    ap.add_argument("results", nargs="+")
     ap.add_argument("--walls", default=str(ROOT / "docs" / "study_size" / "size.csv"))
     ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "periodic_size"))
     args = ap.parse_args(argv)
