@@ -360,8 +360,8 @@ def sphere_sphere_forces(clock, m, g, p, b, cell, out, features):
     table's length only: ``out.part``'s rows), each run by :func:`pair_contacts`, a function
     of its own: numba (0.68.1, issues #5872, #7135, #10338) loses writes made through a
     NamedTuple's arrays in a parallel loop body, and one call per chunk costs nothing per
-    contact. The tables come
-    as flat records: a parallel function cannot take a record of records apart.
+    contact. The tables come as flat records: a parallel function cannot take a record of
+    records apart.
     """
     nc = out.part.shape[0]
     n_new = n_tension = n_shear = n_erased = 0
