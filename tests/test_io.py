@@ -49,6 +49,22 @@ def test_variable_table_is_complete():
     assert set(fabric_summary(np.eye(3), np.ones(3))) <= set(VARIABLES)
 
 
+def test_a_periodic_case_names_its_variables_after_the_cell(tmp_path):
+    """The same variables measured on the periodic cell: the file's long names say so
+    (the cell's edge lengths, the virial stress, the cell's porosity), every other name is
+    the walls'."""
+    params = make_case("2MB", 1e5, 0.2, seed=4, boundary="periodic")
+    writer_with(tmp_path / "cell.nc", 2, params)
+    with xr.open_dataset(tmp_path / "cell.nc") as ds:
+        assert ds.attrs["boundary"] == "periodic"
+        for name, var in VARIABLES.items():
+            want = io.CELL_NAMES.get(name, var.long_name)
+            assert ds[name].attrs["long_name"] == want, name
+            assert ds[name].attrs["units"] == var.units, name
+    assert {"x_lat", "z_top", "sigma_x", "sigma_z", "porosity"} <= set(io.CELL_NAMES)
+    assert all("wall" not in name for name in io.CELL_NAMES.values())
+
+
 def test_round_trip(tmp_path):
     params = make_case("2MB", 1e5, 0.2, seed=4)
     path = tmp_path / "case.nc"

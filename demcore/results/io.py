@@ -89,6 +89,22 @@ VARIABLES = {
 }
 """Per-snapshot variables: name -> :class:`Variable` (docs/model.md §7)."""
 
+CELL_NAMES = {
+    "porosity": "porosity of the periodic cell",
+    "strain_x": "lateral strain, compression positive, relative to the cell at the start of "
+                "dissolution",
+    "strain_z": "vertical strain, compression positive, relative to the cell at the start of "
+                "dissolution",
+    "x_lat": "edge length L_x of the periodic cell",
+    "z_top": "edge length L_z of the periodic cell",
+    "sigma_x": "lateral stress W_x / V of the periodic cell (Love-Weber virial of the "
+               "contacts over the cell's volume), compression positive",
+    "sigma_z": "vertical stress W_z / V of the periodic cell (Love-Weber virial of the "
+               "contacts over the cell's volume), compression positive",
+}
+"""The long names of a case with ``boundary = periodic`` where they differ from the walls'
+(:data:`VARIABLES`): the same variables, measured on the cell (docs/periodic.md)."""
+
 LABELS = {"i": ("x", "y", "z"), "j": ("x", "y", "z"), "plane": PLANES}
 """Coordinate labels of the small dimensions."""
 
@@ -200,11 +216,13 @@ class ResultWriter:
     def to_dataset(self):
         """The snapshots as an xarray Dataset, with units, long names and attributes."""
         n = len(self.snapshots)
+        cell = CELL_NAMES if self.attrs.get("boundary") == "periodic" else {}
         data = {}
         for name, var in VARIABLES.items():
             values = np.array([s[name] for s in self.snapshots], dtype=var.dtype)
             values = values.reshape((n,) + tuple(len(LABELS[d]) for d in var.dims[1:]))
-            data[name] = (var.dims, values, {"units": var.units, "long_name": var.long_name})
+            data[name] = (var.dims, values,
+                          {"units": var.units, "long_name": cell.get(name, var.long_name)})
         coords = {"step": ("step", np.arange(n), {"long_name": "snapshot index"})}
         coords.update({dim: (dim, list(labels)) for dim, labels in LABELS.items()})
         coords.update({name: ((), value, dict(SCALAR_COORDS[name]))
