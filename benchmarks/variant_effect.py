@@ -2,11 +2,15 @@
 
     debond sweep studies/switches.toml --out DIR          # or studies/check_interval.toml
     python benchmarks/variant_effect.py DIR [DIR ...]     # two markdown tables
+    python benchmarks/variant_effect.py DIR --base "servo_law=constant"
 
 Each variant of the sweep (one of the authors' script's choices switched on, a speed knob
 set) is compared with the cases of the same cementation, pressure, k0_init, model and seeds
 without it (variant ``base``), over the seeds of every folder given (a study and its
-added seeds). The same seed draws the same grains, so a pair differs by the
+added seeds). A case's variant label names the parameters that set it apart from its
+preset (``results.store.variant_labels``): where a study's ``[common]`` moves its grid off
+the preset, ``--base`` names the grid's label, e.g. ``"boundary=periodic,
+servo_law=constant"`` for ``studies/servo_stiffness_cell.toml``. The same seed draws the same grains, so a pair differs by the
 variant and by chaos, and by the packing too where the variant acts in the preparation.
 
 - Final k0: per variant the number of seeds n, the mean final k0 of each side, the mean of
@@ -64,6 +68,9 @@ def main(argv=None):
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("directory", nargs="+", help="sweep folders (their seeds pooled)")
+    ap.add_argument("--base", default="base",
+                    help="the variant label the others are compared with (default: base, "
+                         "the preset's values)")
     args = ap.parse_args(argv)
     groups = {}
     for directory in args.directory:
@@ -75,9 +82,9 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|---|")
     cost = []
     for (cem, model, pressure, k0), runs in sorted(groups.items()):
-        off = runs.get("base", {})
+        off = runs.get(args.base, {})
         case = f"{cem}, {model}, {pressure / 1e6:g} MPa, from {k0:g}"
-        for variant in sorted(v for v in runs if v != "base"):
+        for variant in sorted(v for v in runs if v != args.base):
             on = runs[variant]
             both = sorted(set(on) & set(off))
             if not both:
