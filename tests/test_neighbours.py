@@ -331,3 +331,21 @@ def test_grains_renumbered_in_cell_order_follow_the_same_path(fixture):
                                 for i, j, m in zip(sim.bonds.i, sim.bonds.j, sim.bonds.mode)
                                 if m == 0}
     assert bonds(plain, np.arange(len(order))) == bonds(renumbered, order)
+
+
+@pytest.mark.parametrize("kind", ["unit-box", "clump"])
+def test_each_grain_lists_its_pairs_in_the_tables_order(kind):
+    """``motion.pairs_by_grain`` is what the parallel sum of the pairs' slots walks: grain g's
+    entries name every pair k with g as grain i (2 k) or as grain j (2 k + 1), each once, in
+    ascending k: the order in which one thread adds the pairs onto g, so the two sums agree
+    bit for bit. Checked against the pair table read row by row."""
+    from demcore.engine.motion import pairs_by_grain
+
+    pos, radius, skin = _layout(kind, 3)
+    i, j, _ = candidate_pairs(pos, radius, skin)
+    start, entry = pairs_by_grain(i, j, len(radius))
+    assert start[0] == 0 and start[-1] == len(entry) == 2 * len(i)
+    for g in range(len(radius)):
+        want = sorted([2 * k for k in np.flatnonzero(i == g)]
+                      + [2 * k + 1 for k in np.flatnonzero(j == g)])
+        assert entry[start[g]:start[g + 1]].tolist() == want, g
