@@ -46,7 +46,8 @@ def main(argv=None):
     old, new = final_k0(args.old), final_k0(args.new)
     both = sorted(set(old) & set(new))
     if not both:
-        sys.exit("debond: error: the two tables have no case in common")
+        print("debond: error: the two tables have no case in common", file=sys.stderr)
+        sys.exit(2)
     diffs = np.array([new[c] - old[c] for c in both])
     pressure = np.array([re.search(r", ([0-9.]+) MPa", c).group(1) for c in both])
     print("| cases | mean change of the final k0 | sd | 95 % interval of the mean | "

@@ -238,11 +238,14 @@ class Simulation:
         self._radius_ref = g.radius.copy()
         self._size_ref = cell.size.copy()
         n_pairs = self.pairs.m
+        # each grain's pairs: only more threads add the slots grain by grain (run builds
+        # them when the table has none)
+        by_grain = (pairs_by_grain(self.pairs.i, self.pairs.j, g.n) if self.threads > 1
+                    else (np.zeros(0, np.int64), np.zeros(0, np.int32)))
         self._scratch = Scratch(np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)),
                                 np.zeros((n_pairs, 3)),
                                 np.zeros((0 if cell.periodic else g.n, 6, 3)),
-                                *pairs_by_grain(self.pairs.i, self.pairs.j, g.n),
-                                np.zeros((chunks(n_pairs), 6)), np.zeros(3))
+                                *by_grain, np.zeros((chunks(n_pairs), 6)), np.zeros(3))
 
     def sort_grains(self) -> np.ndarray:
         """Renumber the grains in cell order (``neighbours.cell_order``, cells of the cut-off
@@ -319,6 +322,9 @@ class Simulation:
         self.check_timestep()
         stepper = make_stepper(self.features, serial=self.threads == 1)
         numba.set_num_threads(self.threads)
+        if self.threads > 1 and len(self._scratch.start) != self.grains.n + 1:
+            start, entry = pairs_by_grain(self.pairs.i, self.pairs.j, self.grains.n)
+            self._scratch = self._scratch._replace(start=start, entry=entry)
         done, resume = 0, False
         every = every if hook is not None else 0
         while done < nsteps:
