@@ -161,8 +161,8 @@ def profile(path, steps):
 
         return {
             "walls (grains_walls)": (lambda: grains_walls(0, n, sim.dt, m,
-                                                          (g, w, t.wall_contacts), out.f_wall,
-                                                          True), "grain"),
+                                                          (g, w, t.wall_contacts), out.near,
+                                                          out.f_wall, True), "grain"),
             "pairs, moment law on": (pairs(True), "contact"),
             "pairs, moment law off": (pairs(False), "contact"),
             "leapfrog": (lambda: (leapfrog(0, n, integrator, g, t.cell,

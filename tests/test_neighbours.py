@@ -236,6 +236,33 @@ def test_skin_does_not_change_the_trajectory():
     assert small.bonds.count(BROKEN_SHEAR) == shear
 
 
+def test_moving_walls_do_not_change_the_trajectory():
+    """The grain-wall candidates are listed with the pairs (the wall within R + skin) and
+    rebuilt when a wall has moved half the skin, as a grain. The gas of the test above in a
+    box whose six walls close in at 0.4 m/s, and are moved by hand by 0.3 R between runs
+    (the kernel sees such a move only through ``_max_move``): with a skin of 0.02 R and of
+    2 R the grains, the walls, their forces and every wall contact are identical bit for
+    bit. A grain-wall contact missed or found late by the small skin would change them."""
+    sims = []
+    for skin in (0.02 * R, 2 * R):
+        sim = gas_with_bonds(skin)
+        sim.walls.vel[:] = 0.4 * np.array([1, -1, 1, -1, 1, -1])
+        sims.append((sim, _count_rebuilds(sim)))
+    (small, n_small), (large, n_large) = sims
+    for _ in range(4):
+        for sim in (small, large):
+            sim.run(400)
+            sim.walls.coord[:] += 0.3 * R * np.array([1, -1, 1, -1, 1, -1])
+        for a, b in ((small.grains, large.grains), (small.wall_contacts, large.wall_contacts),
+                     (small.walls, large.walls)):
+            for f in dataclasses.fields(a):
+                np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name),
+                                              err_msg=f.name)
+    on = large.wall_contacts.active.sum()
+    assert on > 10 and large.wall_contacts.fn.max() > 0, on  # the walls touch the gas
+    assert n_small[0] >= 4 * n_large[0] + 20, (n_small, n_large)
+
+
 def test_no_contact_missed_at_an_exact_tie():
     """Two spinning grains at exactly R1 + R2 + skin when the list is built, approaching each
     other at 2^-3 m/s with dt = 2^-24 s (every position exact in binary): after 4096 steps each

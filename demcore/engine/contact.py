@@ -377,14 +377,16 @@ def sphere_sphere_forces(clock, m, g, p, b, cell, out, features):
 
 
 @njit(fastmath=FUSED)
-def grains_walls(lo, hi, dt, m, t, f_wall, scatter):
-    """The six wall contacts of each grain lo..hi-1 (:func:`_wall_geometry`, :func:`law`):
-    hands the force on each wall to ``motion.deposit_wall`` (f_wall[gi], (6, 3) [N], or
-    straight onto ``walls.force`` with ``scatter``) and *sets* the grain's force and torque
-    to their wall part. Walls carry no moments, and no bonds (A_b = 0 in the law).
+def grains_walls(lo, hi, dt, m, t, near, f_wall, scatter):
+    """The wall contacts of grains lo..hi-1 (:func:`_wall_geometry`, :func:`law`): *sets*
+    each grain's force and torque to their wall part, and hands the force on each wall to
+    ``motion.deposit_wall`` (slot e of f_wall (K, 3) [N], or straight onto ``walls.force``
+    with ``scatter``). Walls carry no moments, and no bonds (A_b = 0 in the law).
 
-    m: the material view; t = (grains, walls, wall contacts) views (their arrays taken out
-    once, as in :func:`pair_contacts`).
+    near (K,): the grain-wall candidates, entries 6 g + w in increasing order
+    (``neighbours.wall_candidates``); a grain and a wall that are not among them are not in
+    contact. m: the material view; t = (grains, walls, wall contacts) views (their arrays
+    taken out once, as in :func:`pair_contacts`).
     """
     g, w, c = t
     pos, vel, angvel, radius, force, torque = g.pos, g.vel, g.angvel, g.radius, g.force, g.torque
@@ -394,59 +396,56 @@ def grains_walls(lo, hi, dt, m, t, f_wall, scatter):
                                                      c.tan_phi, c.fn, c.un)
     sink = (w_force, f_wall)
     for gi in range(lo, hi):
+        for a in range(3):
+            force[gi, a] = 0.0
+            torque[gi, a] = 0.0
+    for e in range(np.searchsorted(near, 6 * lo), np.searchsorted(near, 6 * hi)):
+        gi, wi = near[e] // 6, near[e] % 6
+        if not scatter:
+            f_wall[e, 0] = f_wall[e, 1] = f_wall[e, 2] = 0.0
         r = radius[gi]
-        v, spin = row3(vel, gi), row3(angvel, gi)
-        fx = fy = fz = 0.0
-        mx = my = mz = 0.0
-        for wi in range(6):
-            if not scatter:
-                f_wall[gi, wi, 0] = f_wall[gi, wi, 1] = f_wall[gi, wi, 2] = 0.0
-            axis = wi // 2
-            gap = pos[gi, axis] - coord[wi]
-            u = r - abs(gap)
-            new = active[gi, wi] == 0
-            if new:
-                if u < 0.0:
-                    continue
-                active[gi, wi] = 1
-                kn[gi, wi], ks[gi, wi] = wall_stiffness(r, m.young, m.ks_ratio, w_young[wi],
-                                                        w_ks_ratio[wi])
-                tan_phi[gi, wi] = min(m.mu, w_tan_phi[wi])
-            s, e, a_tw, vt, arm = _wall_geometry(gap, u, r, (axis, w_vel[wi]), (v, spin),
-                                            float(sign[gi, wi]), dt)
-            if new:
-                f = (0.0, 0.0, 0.0)
-            else:
-                f = _transport((fs[gi, wi, 0], fs[gi, wi, 1], fs[gi, wi, 2]), (0.0, 0.0, 0.0),
-                               a_tw)
-            sign[gi, wi] = np.int8(s)
-            outcome, f_n, f = law(kn[gi, wi] * u, f, vt, (ks[gi, wi], tan_phi[gi, wi]),
-                                  (False, 0.0), dt, m)
-            c_un[gi, wi] = u
-            c_fn[gi, wi] = f_n
-            if outcome == TENSION:
-                active[gi, wi] = 0
+        axis = wi // 2
+        gap = pos[gi, axis] - coord[wi]
+        u = r - abs(gap)
+        new = active[gi, wi] == 0
+        if new:
+            if u < 0.0:
                 continue
-            fs[gi, wi, 0], fs[gi, wi, 1], fs[gi, wi, 2] = f
-            # force on the wall f = -F_n n - F_s; the grain gets -f
-            fw = (-f_n * s * e[0] - f[0], -f_n * s * e[1] - f[1], -f_n * s * e[2] - f[2])
-            deposit_wall(sink, gi, wi, fw, scatter)
-            fx -= fw[0]
-            fy -= fw[1]
-            fz -= fw[2]
-            tq = cross(s * e[0], s * e[1], s * e[2], f[0], f[1], f[2])
-            mx -= arm * tq[0]
-            my -= arm * tq[1]
-            mz -= arm * tq[2]
-        force[gi, 0], force[gi, 1], force[gi, 2] = fx, fy, fz
-        torque[gi, 0], torque[gi, 1], torque[gi, 2] = mx, my, mz
+            active[gi, wi] = 1
+            kn[gi, wi], ks[gi, wi] = wall_stiffness(r, m.young, m.ks_ratio, w_young[wi],
+                                                    w_ks_ratio[wi])
+            tan_phi[gi, wi] = min(m.mu, w_tan_phi[wi])
+        s, e_n, a_tw, vt, arm = _wall_geometry(gap, u, r, (axis, w_vel[wi]),
+                                               (row3(vel, gi), row3(angvel, gi)),
+                                               float(sign[gi, wi]), dt)
+        if new:
+            f = (0.0, 0.0, 0.0)
+        else:
+            f = _transport((fs[gi, wi, 0], fs[gi, wi, 1], fs[gi, wi, 2]), (0.0, 0.0, 0.0),
+                           a_tw)
+        sign[gi, wi] = np.int8(s)
+        outcome, f_n, f = law(kn[gi, wi] * u, f, vt, (ks[gi, wi], tan_phi[gi, wi]),
+                              (False, 0.0), dt, m)
+        c_un[gi, wi] = u
+        c_fn[gi, wi] = f_n
+        if outcome == TENSION:
+            active[gi, wi] = 0
+            continue
+        fs[gi, wi, 0], fs[gi, wi, 1], fs[gi, wi, 2] = f
+        # force on the wall f = -F_n n - F_s; the grain gets -f
+        fw = (-f_n * s * e_n[0] - f[0], -f_n * s * e_n[1] - f[1], -f_n * s * e_n[2] - f[2])
+        deposit_wall(sink, e, wi, fw, scatter)
+        tq = cross(s * e_n[0], s * e_n[1], s * e_n[2], f[0], f[1], f[2])
+        for a in range(3):
+            force[gi, a] -= fw[a]
+            torque[gi, a] -= arm * tq[a]
 
 
 @njit(parallel=True)
-def sphere_wall_forces(dt, m, g, w, c, f_wall):
-    """Every grain's wall contacts (:func:`grains_walls`), in chunks as
-    :func:`sphere_sphere_forces`."""
+def sphere_wall_forces(dt, m, g, w, c, near, f_wall):
+    """Every grain's wall contacts (:func:`grains_walls`; views g, w, c of the grains, the
+    walls and the wall contacts), in chunks of grains as :func:`sphere_sphere_forces`."""
     n = len(g.radius)
     nc = chunks(n)
     for k in prange(nc):
-        grains_walls(k * n // nc, (k + 1) * n // nc, dt, m, (g, w, c), f_wall, False)
+        grains_walls(k * n // nc, (k + 1) * n // nc, dt, m, (g, w, c), near, f_wall, False)

@@ -58,17 +58,18 @@ def deposit_pair(sink, k, ij, f, torques, scatter):
 
 
 @njit(inline="always")
-def deposit_wall(sink, gi, wi, f, scatter):
-    """Hand the force f [N] (3-tuple) of grain gi on wall wi to the walls' sums, as
-    :func:`deposit_pair`: added onto the wall at once (``scatter``, grains in order) or
-    written into the slot (gi, wi) for :func:`accumulate`. sink = (wall force, slots)."""
+def deposit_wall(sink, e, wi, f, scatter):
+    """Hand the force f [N] (3-tuple) of grain-wall candidate e on wall wi to the walls'
+    sums, as :func:`deposit_pair`: added onto the wall at once (``scatter``, grains in
+    order) or written into the candidate's slot e for :func:`accumulate`.
+    sink = (wall force, slots)."""
     w_force, f_wall = sink
     if scatter:
         w_force[wi, 0] += f[0]
         w_force[wi, 1] += f[1]
         w_force[wi, 2] += f[2]
     else:
-        f_wall[gi, wi, 0], f_wall[gi, wi, 1], f_wall[gi, wi, 2] = f
+        f_wall[e, 0], f_wall[e, 1], f_wall[e, 2] = f
 
 
 @njit(cache=True)
@@ -121,7 +122,8 @@ def accumulate(p, out, g, w_force, walls):
     """Add the forces and torques of the real contacts (``p.active``) onto the grains, grain
     by grain in parallel (:func:`gather`, each grain's pairs in the table's order: bitwise
     reproducible). ``g.force``/``g.torque`` already hold the wall part. With ``walls``,
-    ``w_force`` (6, 3) [N] gets the sum of ``out.f_wall`` over the grains, in grain order.
+    ``w_force`` (6, 3) [N] gets the sum of the slots ``out.f_wall`` of the grain-wall
+    candidates ``out.near`` (``neighbours.wall_candidates``), in grain order.
     """
     n = len(g.mass)
     nc = chunks(n)
@@ -130,12 +132,11 @@ def accumulate(p, out, g, w_force, walls):
     for c in prange(nc):
         gather(c * n // nc, (c + 1) * n // nc, active, slots, sums, by_grain)
     if walls:
-        f_wall = out.f_wall
+        f_wall, near = out.f_wall, out.near
         w_force[:, :] = 0.0
-        for gi in range(f_wall.shape[0]):
-            for w in range(6):
-                for c in range(3):
-                    w_force[w, c] += f_wall[gi, w, c]
+        for e in range(len(near)):
+            for c in range(3):
+                w_force[near[e] % 6, c] += f_wall[e, c]
 
 
 @njit(inline="always")

@@ -1,10 +1,13 @@
-r"""Neighbour search: a cell list builds the Verlet list of sphere-sphere candidate pairs.
+r"""Neighbour search: a cell list builds the Verlet list of sphere-sphere candidate pairs, and
+a scan the list of grain-wall candidates.
 
 A pair (i < j) is a candidate when :math:`|x_j + s \odot L - x_i| \le R_i + R_j + s_k` with
 the skin :math:`s_k` [m] (in a periodic cell of lengths L, s is the image shift of grain j,
-``engine.cell``; without one s = 0). The list stays valid while every grain has moved less
-than ``s/2`` (minus the largest
-radius growth) since it was built; the engine then rebuilds it. Contact history moves with
+``engine.cell``; without one s = 0); a grain and a wall plane :math:`x_a = c_w` when
+:math:`|x_a - c_w| \le R + s_k`. The lists stay valid while every grain, and every wall,
+has moved less than ``s/2`` (minus the largest radius growth) since they were built: a pair
+(or a grain and a wall) farther apart than the cut-off closes by less than the skin minus
+twice the growth. The engine then rebuilds them. Contact history moves with
 the pairs from the old table to the new one (:func:`rebuild`), and a real contact is kept even
 if its grains drifted beyond the cut-off (a bonded pair pulled apart).
 """
@@ -173,6 +176,26 @@ def rebuild(pairs: Pairs, pos, radius, skin, cell=None) -> Pairs:
         fresh = new.active[rows] == 0
         new.shift[rows[fresh]] = shift[fresh]
     return new
+
+
+@njit(cache=True)
+def wall_candidates(pos, radius, coord, skin, active):
+    r"""The grain-wall candidates as entries ``6 g + w`` (int32, increasing: grain by grain,
+    walls in order): grain g's surface within the skin of wall w's plane, :math:`|x_{g,a} -
+    c_w| \le R_g + s_k` (a = w // 2, coord (6,) [m]), or their contact real (``active``
+    (N, 6)), which is kept, as a pair's."""
+    n = len(radius)
+    count = 0
+    for sweep in range(2):
+        near = np.empty(count, np.int32)
+        count = 0
+        for g in range(n):
+            for w in range(6):
+                if active[g, w] or abs(pos[g, w // 2] - coord[w]) <= radius[g] + skin:
+                    if sweep:
+                        near[count] = 6 * g + w
+                    count += 1
+    return near
 
 
 @njit(cache=True)

@@ -9,7 +9,8 @@ Per step, in this order (YADE's engine list, ``ForceResetter`` to ``NewtonIntegr
     the cell's virial, stiffness    # cell.add_sums (periodic cell), chunks in order
     wall velocities from the servo  # walls.servo, cell.servo (only in scenes with a servo)
     leapfrog of grains and walls    # motion.newton
-    stop early if a grain moved by more than half the skin (neighbour rebuild) or is not finite
+    stop early if a grain or a wall moved by more than half the skin (neighbour rebuild) or
+    a grain is not finite
 
 On one thread the first three lines are one pass each over the walls and the pairs
 (``contact.grains_walls``, ``contact.pair_contacts`` with ``scatter``), which add the forces
@@ -58,12 +59,14 @@ class Status(enum.IntEnum):
 
 
 class Scratch(NamedTuple):
-    """Per-step slots the kernels write and ``motion.accumulate`` and ``cell.add_sums``
-    read: each pair's force on grain i and torques on i and j (M, 3) [N, N m], each grain's
-    force on each wall (N, 6, 3) [N]; each grain's pairs (``motion.pairs_by_grain``: start
-    (N+1,), entry (2M,)); the periodic cell's sums per chunk of pairs, part (chunks, 6)
+    """The grain-wall candidates near (K,), entries 6 g + w (``neighbours.wall_candidates``),
+    and per-step slots the kernels write and ``motion.accumulate`` and ``cell.add_sums``
+    read: each pair's force on grain i and torques on i and j (M, 3) [N, N m], each
+    candidate's force on its wall (K, 3) [N]; each grain's pairs (``motion.pairs_by_grain``:
+    start (N+1,), entry (2M,)); the periodic cell's sums per chunk of pairs, part (chunks, 6)
     (``contact.pair_contacts``), and the faces' stiffnesses (3,) [N/m]."""
 
+    near: np.ndarray
     force: np.ndarray
     torque1: np.ndarray
     torque2: np.ndarray
@@ -93,7 +96,7 @@ def make_stepper(features: Features, serial: bool = False):
     status)`` for these features: loop = (nsteps, first step's number, every, resume); m the
     material view; t the :class:`Tables`; integrator a ``motion.Integrator``; gain the
     servo's ``walls.Gain``; ref = (positions at the last neighbour rebuild, displacement
-    allowed [m], cell lengths then); counts (4,) the running counts of contacts made, bonds
+    allowed [m], cell lengths then, wall coordinates then); counts (4,) the running counts of contacts made, bonds
     broken in tension and in shear, contacts erased.
 
     A step whose number is a multiple of ``every`` (> 0) returns PAUSED after its forces and
@@ -116,7 +119,7 @@ def make_stepper(features: Features, serial: bool = False):
     @njit(cache=SERIAL)
     def run(loop, m, t, integrator, gain, scratch, ref, counts):
         nsteps, step0, every, resume = loop
-        pos_ref, max_move, size_ref = ref
+        pos_ref, max_move, size_ref, coord_ref = ref
         g, w, cell = t.grains, t.walls, t.cell
         dt = integrator.dt
         stiffness = SERVO and PERIODIC and gain.alpha > 0.0  # the faces' stiffness law
@@ -132,12 +135,13 @@ def make_stepper(features: Features, serial: bool = False):
                     if not PERIODIC:
                         w.force[:, :] = 0.0
                         grains_walls(0, len(g.radius), dt, m, (g, w, t.wall_contacts),
-                                     scratch.f_wall, True)
+                                     scratch.near, scratch.f_wall, True)
                     made, tens, shear, erased = sphere_sphere_pass(
                         (step, dt), m, (g, t.pairs, t.bonds, cell), scratch, pair_flags)
                 else:
                     if not PERIODIC:
-                        sphere_wall_forces(dt, m, g, w, t.wall_contacts, scratch.f_wall)
+                        sphere_wall_forces(dt, m, g, w, t.wall_contacts, scratch.near,
+                                           scratch.f_wall)
                     made, tens, shear, erased = sphere_sphere_forces(
                         (step, dt), m, g, t.pairs, t.bonds, cell, scratch,
                         (MOMENTS, BONDS, PERIODIC, stiffness))
@@ -152,7 +156,7 @@ def make_stepper(features: Features, serial: bool = False):
                     if PERIODIC:
                         cell_servo(cell, gain, dt, scratch.stiffness)
                     else:
-                        servo(w, t.wall_contacts, gain, dt, g)
+                        servo(w, t.wall_contacts, gain, dt, g, scratch.near)
                 if every > 0 and step % every == 0:
                     return s, Status.PAUSED
             if SERIAL:
@@ -166,6 +170,9 @@ def make_stepper(features: Features, serial: bool = False):
             if bad > 0:
                 return s + 1, Status.NONFINITE
             moved = max_displacement(g.pos, pos_ref)
+            if not PERIODIC:  # the grain-wall candidates, as the pairs
+                for wi in range(6):
+                    moved = max(moved, abs(w.coord[wi] - coord_ref[wi]))
             if PERIODIC:  # an image also moves with the cell: |s (L - L_ref)| <= |L - L_ref|
                 moved += 0.5 * math.sqrt((cell.size[0] - size_ref[0]) ** 2
                                          + (cell.size[1] - size_ref[1]) ** 2
@@ -234,17 +241,20 @@ class Simulation:
                     f"at step {self.step}: a grain would touch two images of another; use "
                     "more grains or a looser packing")
         self.pairs = neighbours.rebuild(self.pairs, g.pos, g.radius, self.skin, cell)
+        near = (np.zeros(0, np.int32) if cell.periodic else
+                neighbours.wall_candidates(g.pos, g.radius, self.walls.coord, self.skin,
+                                           self.wall_contacts.active))
         self._pos_ref = g.pos.copy()
         self._radius_ref = g.radius.copy()
         self._size_ref = cell.size.copy()
+        self._coord_ref = self.walls.coord.copy()
         n_pairs = self.pairs.m
         # each grain's pairs: only more threads add the slots grain by grain (run builds
         # them when the table has none)
         by_grain = (pairs_by_grain(self.pairs.i, self.pairs.j, g.n) if self.threads > 1
                     else (np.zeros(0, np.int64), np.zeros(0, np.int32)))
-        self._scratch = Scratch(np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)),
-                                np.zeros((n_pairs, 3)),
-                                np.zeros((0 if cell.periodic else g.n, 6, 3)),
+        self._scratch = Scratch(near, np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)),
+                                np.zeros((n_pairs, 3)), np.zeros((len(near), 3)),
                                 *by_grain, np.zeros((chunks(n_pairs), 6)), np.zeros(3))
 
     def sort_grains(self) -> np.ndarray:
@@ -270,8 +280,14 @@ class Simulation:
         self._rebuild()
 
     def _max_move(self) -> float:
-        """Displacement [m] allowed before the list must be rebuilt (half skin - growth)."""
-        return 0.5 * self.skin - float(np.max(self.grains.radius - self._radius_ref, initial=0))
+        """Displacement [m] of a grain or a wall allowed before the lists must be rebuilt
+        (half skin - growth); 0 when a wall has already moved that far since they were built
+        (moved between runs: the kernel tests the walls after a step)."""
+        allowed = 0.5 * self.skin - float(np.max(self.grains.radius - self._radius_ref,
+                                                 initial=0))
+        walls_moved = 0.0 if self.cell.periodic else np.max(np.abs(self.walls.coord
+                                                                    - self._coord_ref))
+        return 0.0 if walls_moved >= allowed else allowed
 
     @property
     def features(self) -> Features:
@@ -335,7 +351,8 @@ class Simulation:
                 k, status = stepper(
                     (nsteps - done, self.step, every, resume), self.material.view(),
                     self.tables(), Integrator(self.dt, self.gravity, self.damping), self.gain,
-                    self._scratch, (self._pos_ref, self._max_move(), self._size_ref),
+                    self._scratch,
+                    (self._pos_ref, self._max_move(), self._size_ref, self._coord_ref),
                     self.counts)
             except SystemError as exc:
                 # Ctrl-C or SIGTERM while the kernel runs: Python's handler raises when numba

@@ -43,12 +43,13 @@ def gain_kp(gain, stiffness):
 
 
 @njit
-def servo(w, c, gain, dt, g):
+def servo(w, c, gain, dt, g, near):
     """Set the velocity [m/s] of every servo-driven wall (view w) from its last-step force,
     with the :class:`Gain` ``gain`` (the stiffness law sums the normal stiffness of the
-    wall's contacts, view c); a wall with ``place`` that feels no force is put on the packing
-    instead (its outermost grain's centre plus 0.99 of its radius, at rest), as the authors'
-    script does."""
+    wall's contacts, view c, among the grain-wall candidates ``near``, entries 6 g + w of
+    ``neighbours.wall_candidates``); a wall with ``place`` that feels no force is put on the
+    packing instead (its outermost grain's centre plus 0.99 of its radius, at rest), as the
+    authors' script does."""
     w_coord, w_vel, w_force, pos, radius = w.coord, w.vel, w.force, g.pos, g.radius
     active, kn = c.active, c.kn
     for wi in range(6):
@@ -70,8 +71,9 @@ def servo(w, c, gain, dt, g):
         df = out * w_force[wi, axis] - w.target[wi] * area
         stiffness = 0.0
         if gain.alpha > 0.0:
-            for k in range(len(radius)):
-                if active[k, wi]:
+            for e in range(len(near)):
+                k = near[e] // 6
+                if near[e] % 6 == wi and active[k, wi]:
                     stiffness += kn[k, wi]
         w_vel[wi] = out * servo_speed(df, gain_kp(gain, stiffness), dt, w.vmax[wi])
 
