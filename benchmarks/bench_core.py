@@ -1,7 +1,7 @@
 """Steps per second of the DEM core on a recorded YADE state, on one thread and on all.
 
     python benchmarks/bench_core.py [--fixture PATH] [--threads N] [--steps S]
-    python benchmarks/bench_core.py --against REF [--rounds R]   # same-run A/B
+    python benchmarks/bench_core.py --against REF [--rounds R] [--chunks C]   # same-run A/B
     python benchmarks/bench_core.py --profile [--fixture PATH]    # where a step's time goes
     python benchmarks/bench_core.py --cell-order [--rounds R]     # grains renumbered or not
 
@@ -27,6 +27,9 @@ position difference between the two after the same steps (in grain radii: round-
 where a change keeps the physics). The last line reads ``ratio: X``, the ratio of the best
 rate of each (on a shared machine a round's rate only drops under load, so the best of a few
 rounds is the least disturbed estimate), with the median of the rounds' ratios beside it.
+With ``--chunks C`` a round's rate is that of the fastest of C equal parts of its steps, run
+one after the other: the machine's speed here varies from one second to the next (rounds of
+one tree 0.8-1.2 of each other), and the fastest part of each round is the least disturbed.
 
 ``--profile`` times each kernel of the one-thread step alone on the fixture's state, called
 as the step loop calls it: the wall contacts, the pair contacts with and without the moment
@@ -81,33 +84,38 @@ def scene(path):
     return sim, sim.run
 
 
-def engine_rate(path, threads, steps):
-    """(steps/s, final positions, Simulation) of the engine on `threads` threads."""
+def engine_rate(path, threads, steps, chunks=1):
+    """(steps/s, final positions, Simulation) of the engine on `threads` threads: the rate of
+    the fastest of ``chunks`` equal runs of steps/chunks steps, one after the other (on a
+    machine whose speed varies from second to second, the least disturbed)."""
     sim, advance = scene(path)
     sim.threads = threads
     advance(20)  # compile / warm up
-    t = time.perf_counter()
-    advance(steps)
-    dt = time.perf_counter() - t
-    return steps / dt, sim.grains.pos.copy(), sim
+    best = 0.0
+    for _ in range(chunks):
+        t = time.perf_counter()
+        advance(steps // chunks)
+        best = max(best, (steps // chunks) / (time.perf_counter() - t))
+    return best, sim.grains.pos.copy(), sim
 
 
-def _rate_in(tree: Path, fixture: str, steps: int, out: Path) -> float:
+def _rate_in(tree: Path, fixture: str, steps: int, out: Path, chunks: int = 1) -> float:
     """Steps/s on one thread of the engine of ``tree`` (a subprocess that imports that tree's
     demcore and this file's :func:`engine_rate`), positions saved to out."""
     code = ("import sys, importlib.util, numpy as np; sys.path.insert(0, sys.argv[1]); "
             "spec = importlib.util.spec_from_file_location('rate', sys.argv[5]); "
             "b = importlib.util.module_from_spec(spec); sys.modules['rate'] = b; "
             "spec.loader.exec_module(b); "
-            "r, pos, _ = b.engine_rate(sys.argv[2], 1, int(sys.argv[3])); "
+            "r, pos, _ = b.engine_rate(sys.argv[2], 1, int(sys.argv[3]), int(sys.argv[6])); "
             "np.save(sys.argv[4], pos); print(r)")
     env = dict(os.environ, PYTHONPATH=str(tree), DEBOND_BENCH_TREE=str(tree))
     res = subprocess.run([sys.executable, "-c", code, str(tree), fixture, str(steps), str(out),
-                          __file__], env=env, capture_output=True, text=True, check=True)
+                          __file__, str(chunks)], env=env, capture_output=True, text=True,
+                         check=True)
     return float(res.stdout.split()[-1])
 
 
-def against(ref: str, fixture: str, steps: int, rounds: int):
+def against(ref: str, fixture: str, steps: int, rounds: int, chunks: int = 1):
     """Same-run A/B of this tree against commit ``ref`` (see the module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "ref"
@@ -117,8 +125,8 @@ def against(ref: str, fixture: str, steps: int, rounds: int):
             radius = scene(fixture)[0].grains.radius.mean()
             ratios, rates = [], []
             for r in range(rounds):
-                a = _rate_in(ROOT, fixture, steps, Path(tmp) / "a.npy")
-                b = _rate_in(base, fixture, steps, Path(tmp) / "b.npy")
+                a = _rate_in(ROOT, fixture, steps, Path(tmp) / "a.npy", chunks)
+                b = _rate_in(base, fixture, steps, Path(tmp) / "b.npy", chunks)
                 diff = np.max(np.abs(np.load(Path(tmp) / "a.npy") - np.load(Path(tmp) / "b.npy")))
                 ratios.append(a / b)
                 rates.append((a, b))
@@ -128,7 +136,7 @@ def against(ref: str, fixture: str, steps: int, rounds: int):
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
                            capture_output=True)
     best = max(a for a, _ in rates) / max(b for _, b in rates)
-    print(json.dumps(dict(ref=ref, steps=steps, rounds=rounds, ratios=ratios,
+    print(json.dumps(dict(ref=ref, steps=steps, rounds=rounds, chunks=chunks, ratios=ratios,
                           median_ratio=float(np.median(ratios)))))
     print(f"ratio: {best:.3f} (best rate of each over the rounds; median of the rounds' "
           f"ratios {float(np.median(ratios)):.3f})")
@@ -237,6 +245,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--against", metavar="REF", help="A/B against this git commit")
     ap.add_argument("--rounds", type=int, default=5, help="A/B rounds (with --against)")
+    ap.add_argument("--chunks", type=int, default=1,
+                    help="a round's rate: the fastest of this many equal parts of its steps")
     ap.add_argument("--profile", action="store_true", help="time each kernel of the step")
     ap.add_argument("--cell-order", action="store_true",
                     help="A/B of the recorded numbering against cell order")
@@ -247,7 +257,8 @@ def main(argv=None):
     if args.profile:
         return profile(path, args.steps)
     if args.against:
-        return against(args.against, str(path.resolve()), args.steps, args.rounds)
+        return against(args.against, str(path.resolve()), args.steps, args.rounds,
+                       args.chunks)
 
     one, pos1, sim = engine_rate(path, 1, args.steps)
     print(f"fixture {path.name}: {sim.grains.n} grains, {int(sim.pairs.active.sum())} "

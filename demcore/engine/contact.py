@@ -193,13 +193,13 @@ def law(f_n, fs, vt, stiffness, bond, dt, m):
         return TENSION, 0.0, (0.0, 0.0, 0.0)
     f0, f1, f2 = (fs[0] - ks * vt[0] * dt, fs[1] - ks * vt[1] * dt, fs[2] - ks * vt[2] * dt)
     fmax = max(0.0, m.sigma_s * area + f_n * mu) if bonded else max(0.0, f_n * mu)
-    norm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    norm2 = f0 * f0 + f1 * f1 + f2 * f2
     outcome = HELD
-    if norm > fmax:
+    if norm2 > fmax * fmax:  # |F_s| > F_max, without the root while the contact sticks
         if bonded:
             outcome = SHEAR
             fmax = max(0.0, f_n * mu)
-        scale = fmax / norm
+        scale = fmax / math.sqrt(norm2)
         f0, f1, f2 = f0 * scale, f1 * scale, f2 * scale
         if f_n < 0.0:
             f_n = 0.0

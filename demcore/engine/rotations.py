@@ -67,8 +67,9 @@ def relative_rotation(q1, q2, q_ref):
     w, x, y, z = qmul(a[0], a[1], a[2], a[3], q2[0], -q2[1], -q2[2], -q2[3])
     v2 = x * x + y * y + z * z
     if v2 <= 1e-4 * (w * w):
-        t2 = v2 / (w * w)
-        s = 2.0 / w * (1.0 + t2 * (-1.0 / 3.0 + t2 * (0.2 + t2 * (-1.0 / 7.0))))
+        inv_w = 1.0 / w
+        t2 = v2 * inv_w * inv_w
+        s = 2.0 * inv_w * (1.0 + t2 * (-1.0 / 3.0 + t2 * (0.2 + t2 * (-1.0 / 7.0))))
         return s * x, s * y, s * z
     vn = math.sqrt(v2)
     if vn == 0.0:
