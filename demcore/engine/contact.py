@@ -254,7 +254,8 @@ def pair_contacts(chunk, clock, m, t, out, flags):
     n_new = n_tension = n_shear = n_erased = 0
     vir0 = vir1 = vir2 = stiff0 = stiff1 = stiff2 = 0.0
     for k in range(lo, hi):
-        i, j = pi[k], pj[k]
+        # unsigned: numba then indexes the grains' arrays without testing for a negative index
+        i, j = np.uint32(pi[k]), np.uint32(pj[k])
         d, dist2 = _separation(row3(pos, i), row3(pos, j), k, shift, size, periodic)
         r1, r2 = radius[i], radius[j]
         rsum = r1 + r2
