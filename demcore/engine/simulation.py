@@ -96,8 +96,8 @@ def make_stepper(features: Features, serial: bool = False):
     status)`` for these features: loop = (nsteps, first step's number, every, resume); m the
     material view; t the :class:`Tables`; integrator a ``motion.Integrator``; gain the
     servo's ``walls.Gain``; ref = (positions at the last neighbour rebuild, displacement
-    allowed [m], cell lengths then, wall coordinates then); counts (4,) the running counts of contacts made, bonds
-    broken in tension and in shear, contacts erased.
+    allowed [m], cell lengths then, wall coordinates then); counts (4,) the running counts
+    of contacts made, bonds broken in tension and in shear, contacts erased.
 
     A step whose number is a multiple of ``every`` (> 0) returns PAUSED after its forces and
     servo, before its motion, with that step not counted; the call with ``resume`` then
