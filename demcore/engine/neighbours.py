@@ -32,15 +32,18 @@ def cell_order(pos, width, cell=None) -> np.ndarray:
 
 
 @njit(cache=True)
-def _cell_pairs(pos, radius, skin, box, fill, out):
-    """Candidate pairs by a uniform cell list; counts them (fill=False) or writes them into
-    out = (i, j, shift). box = (periodic, cell lengths (3,) [m]): in a periodic cell the
-    grains are binned by their wrapped positions, the neighbour cells wrap and each pair
-    gets the image shift s of grain j with |x_j + s L - x_i| <= cut-off (the cell is at
-    least twice the largest cut-off wide, so at most one image of j is within it)."""
+def _cell_pairs(pos, radius, skin, box):
+    """Candidate pairs (i, j, shift) by a uniform cell list, sorted by (i, j): grain i's
+    partners j > i are found cell by cell and sorted among themselves. box = (periodic, cell
+    lengths (3,) [m]): in a periodic cell the grains are binned by their wrapped positions,
+    the neighbour cells wrap and each pair gets the image shift s of grain j with
+    |x_j + s L - x_i| <= cut-off (the cell is at least twice the largest cut-off wide, so at
+    most one image of j is within it)."""
     periodic, size = box
-    out_i, out_j, out_shift = out
     n = len(radius)
+    out_i = np.empty(8 * n + 16, np.int32)
+    out_j = np.empty(8 * n + 16, np.int32)
+    out_shift = np.empty((8 * n + 16, 3), np.int32)
     lo = np.empty(3)
     hi = np.empty(3)
     wrapped = np.empty((n, 3))
@@ -87,6 +90,7 @@ def _cell_pairs(pos, radius, skin, box, fill, out):
     home = np.zeros(3, np.int64)
     found = 0
     for i in range(n):
+        first = found
         ci = cell[i]
         home[0], home[1], home[2] = (ci // (dims[1] * dims[2]), (ci // dims[2]) % dims[1],
                                      ci % dims[2])
@@ -119,13 +123,24 @@ def _cell_pairs(pos, radius, skin, box, fill, out):
                 dz = wrapped[j, 2] + sz - zi
                 d2 = dx * dx + dy * dy + dz * dz
                 if d2 <= cut * cut:
-                    if fill:
-                        out_i[found] = i
-                        out_j[found] = j
-                        for a in range(3):
-                            out_shift[found, a] = image[a] + period[i, a] - period[j, a]
+                    if found == len(out_i):  # the buffers are full: double them
+                        out_i = np.concatenate((out_i, np.empty_like(out_i)))
+                        out_j = np.concatenate((out_j, np.empty_like(out_j)))
+                        out_shift = np.concatenate((out_shift, np.empty_like(out_shift)))
+                    out_i[found] = i
+                    out_j[found] = j
+                    for a in range(3):
+                        out_shift[found, a] = image[a] + period[i, a] - period[j, a]
                     found += 1
-    return found
+        # grain i's partners in increasing j (insertion sort: a few per grain)
+        for a in range(first + 1, found):
+            b = a
+            while b > first and out_j[b - 1] > out_j[b]:
+                out_j[b - 1], out_j[b] = out_j[b], out_j[b - 1]
+                for c in range(3):
+                    out_shift[b - 1, c], out_shift[b, c] = out_shift[b, c], out_shift[b - 1, c]
+                b -= 1
+    return out_i[:found].copy(), out_j[:found].copy(), out_shift[:found].copy()
 
 
 def candidate_pairs(pos, radius, skin, cell=None):
@@ -135,13 +150,7 @@ def candidate_pairs(pos, radius, skin, cell=None):
         return np.empty(0, np.int32), np.empty(0, np.int32), np.empty((0, 3), np.int32)
     periodic = cell is not None and bool(cell.periodic)
     box = (periodic, np.asarray(cell.size if periodic else np.ones(3), dtype=np.float64))
-    dummy = (np.empty(0, np.int32), np.empty(0, np.int32), np.empty((0, 3), np.int32))
-    count = _cell_pairs(pos, radius, skin, box, False, dummy)
-    out = (np.empty(count, np.int32), np.empty(count, np.int32), np.empty((count, 3), np.int32))
-    _cell_pairs(pos, radius, skin, box, True, out)
-    i, j, shift = out
-    order = np.lexsort((j, i))
-    return i[order], j[order], shift[order]
+    return _cell_pairs(pos, radius, skin, box)
 
 
 def rebuild(pairs: Pairs, pos, radius, skin, cell=None) -> Pairs:
@@ -159,23 +168,49 @@ def rebuild(pairs: Pairs, pos, radius, skin, cell=None) -> Pairs:
         order = np.argsort(old_key, kind="stable")
         pairs = Pairs(*(getattr(pairs, f.name)[order] for f in dataclasses.fields(Pairs)))
         old_key = old_key[order]
-    keep = old_key[pairs.active != 0]
-    key = np.union1d(cand_key, keep)
+    key, src, rows = _merge(cand_key, old_key, pairs.active)
     new = Pairs.empty(len(key))
     new.i[:] = key // n
     new.j[:] = key % n
-    if pairs.m:
-        at = np.minimum(np.searchsorted(old_key, key), pairs.m - 1)
-        hit = old_key[at] == key
-        src = at[hit]
+    dst = np.flatnonzero(src >= 0)
+    if len(dst):
         for f in dataclasses.fields(Pairs):
             if f.name not in ("i", "j"):
-                getattr(new, f.name)[hit] = getattr(pairs, f.name)[src]
+                getattr(new, f.name)[dst] = getattr(pairs, f.name)[src[dst]]
     if cell is not None and cell.periodic:  # a non-contact takes the image found now
-        rows = np.searchsorted(key, cand_key)
         fresh = new.active[rows] == 0
         new.shift[rows[fresh]] = shift[fresh]
     return new
+
+
+@njit(cache=True)
+def _merge(cand_key, old_key, old_active):
+    """The new table's keys i n + j (increasing): the candidates' (increasing) and the old
+    table's (increasing) real contacts that are not candidates. Returns (key, src, rows):
+    src the old row of each new row (-1 for a new pair; an old pair, contact or not, that
+    is a candidate keeps its row), rows the new row of each candidate."""
+    nc, no = len(cand_key), len(old_key)
+    key = np.empty(nc + no, np.int64)
+    src = np.empty(nc + no, np.int64)
+    rows = np.empty(nc, np.int64)
+    a = b = m = 0
+    while a < nc or b < no:
+        if a < nc and (b == no or cand_key[a] <= old_key[b]):
+            key[m] = cand_key[a]
+            src[m] = -1
+            if b < no and old_key[b] == cand_key[a]:
+                src[m] = b
+                b += 1
+            rows[a] = m
+            a += 1
+            m += 1
+        else:
+            if old_active[b] != 0:
+                key[m] = old_key[b]
+                src[m] = b
+                m += 1
+            b += 1
+    return key[:m].copy(), src[:m].copy(), rows
 
 
 @njit(cache=True)
