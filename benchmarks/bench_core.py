@@ -256,6 +256,10 @@ def main(argv=None):
         return cell_order(path, args.steps, args.rounds)
     if args.profile:
         return profile(path, args.steps)
+    if not 1 <= args.chunks <= args.steps:
+        print(f"debond: error: --chunks {args.chunks} must lie in 1..--steps ({args.steps})",
+              file=sys.stderr)
+        return 2
     if args.against:
         return against(args.against, str(path.resolve()), args.steps, args.rounds,
                        args.chunks)
@@ -291,4 +295,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -10,8 +10,9 @@ without it (variant ``base``), over the seeds of every folder given (a study and
 added seeds). A case's variant label names the parameters that set it apart from its
 preset (``results.store.variant_labels``): where a study's ``[common]`` moves its grid off
 the preset, ``--base`` names the grid's label, e.g. ``"boundary=periodic,
-servo_law=constant"`` for ``studies/servo_stiffness_cell.toml``. The same seed draws the same grains, so a pair differs by the
-variant and by chaos, and by the packing too where the variant acts in the preparation.
+servo_law=constant"`` for ``studies/servo_stiffness_cell.toml``. The same seed draws the
+same grains, so a pair differs by the variant and by chaos, and by the packing too where
+the variant acts in the preparation.
 
 - Final k0: per variant the number of seeds n, the mean final k0 of each side, the mean of
   the paired differences with its 95 % interval (Student's t, n - 1 degrees of freedom), and

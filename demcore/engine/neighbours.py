@@ -174,9 +174,10 @@ def rebuild(pairs: Pairs, pos, radius, skin, cell=None) -> Pairs:
     new.j[:] = key % n
     dst = np.flatnonzero(src >= 0)
     if len(dst):
+        carried = src[dst]
         for f in dataclasses.fields(Pairs):
             if f.name not in ("i", "j"):
-                getattr(new, f.name)[dst] = getattr(pairs, f.name)[src[dst]]
+                getattr(new, f.name)[dst] = getattr(pairs, f.name)[carried]
     if cell is not None and cell.periodic:  # a non-contact takes the image found now
         fresh = new.active[rows] == 0
         new.shift[rows[fresh]] = shift[fresh]
@@ -219,18 +220,14 @@ def wall_candidates(pos, radius, coord, skin, active):
     walls in order): grain g's surface within the skin of wall w's plane, :math:`|x_{g,a} -
     c_w| \le R_g + s_k` (a = w // 2, coord (6,) [m]), or their contact real (``active``
     (N, 6)), which is kept, as a pair's."""
-    n = len(radius)
+    near = np.empty(6 * len(radius), np.int32)
     count = 0
-    for sweep in range(2):
-        near = np.empty(count, np.int32)
-        count = 0
-        for g in range(n):
-            for w in range(6):
-                if active[g, w] or abs(pos[g, w // 2] - coord[w]) <= radius[g] + skin:
-                    if sweep:
-                        near[count] = 6 * g + w
-                    count += 1
-    return near
+    for g in range(len(radius)):
+        for w in range(6):
+            if active[g, w] or abs(pos[g, w // 2] - coord[w]) <= radius[g] + skin:
+                near[count] = 6 * g + w
+                count += 1
+    return near[:count].copy()
 
 
 @njit(cache=True)
