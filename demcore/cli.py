@@ -606,14 +606,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"debond: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        # a second signal must not break the shutdown with a traceback: a batch system
-        # signals the whole process group (this process once more), a user presses Ctrl-C twice
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
-        print("\ndebond: interrupted; run the same command again to resume from the last "
-              "snapshot", file=sys.stderr)
-        return 130
+        return _interrupted()
+    except SystemError as exc:
+        # the signal landed while a numba kernel handed its result back: numba wraps the
+        # KeyboardInterrupt (Simulation.run unwraps it for the kernels it calls)
+        if not isinstance(exc.__cause__, KeyboardInterrupt):
+            raise
+        return _interrupted()
     return 0
+
+
+def _interrupted() -> int:
+    """Say how to resume an interrupted run; exit status 130. A second signal must not break
+    the shutdown with a traceback: a batch system signals the whole process group (this
+    process once more), a user presses Ctrl-C twice."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    print("\ndebond: interrupted; run the same command again to resume from the last "
+          "snapshot", file=sys.stderr)
+    return 130
 
 
 if __name__ == "__main__":

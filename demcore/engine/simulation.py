@@ -341,26 +341,30 @@ class Simulation:
         if self.threads > 1 and len(self._scratch.start) != self.grains.n + 1:
             start, entry = pairs_by_grain(self.pairs.i, self.pairs.j, self.grains.n)
             self._scratch = self._scratch._replace(start=start, entry=entry)
+        try:
+            self._advance(stepper, nsteps, every if hook is not None else 0, hook)
+        except SystemError as exc:
+            # Ctrl-C or SIGTERM while a numba kernel runs (the step loop, the neighbour
+            # search): Python's handler raises when numba hands the result back, and numba
+            # wraps that KeyboardInterrupt in a SystemError; the caller sees the interruption
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                raise exc.__cause__ from None
+            raise
+
+    def _advance(self, stepper, nsteps, every, hook):
+        """The loop of :meth:`run`: kernel calls until ``nsteps`` steps are done, the lists
+        rebuilt and the time step checked whenever the kernel returns."""
         done, resume = 0, False
-        every = every if hook is not None else 0
         while done < nsteps:
             if self._max_move() <= 0.0:
                 self._rebuild()
             g = self.grains
-            try:
-                k, status = stepper(
-                    (nsteps - done, self.step, every, resume), self.material.view(),
-                    self.tables(), Integrator(self.dt, self.gravity, self.damping), self.gain,
-                    self._scratch,
-                    (self._pos_ref, self._max_move(), self._size_ref, self._coord_ref),
-                    self.counts)
-            except SystemError as exc:
-                # Ctrl-C or SIGTERM while the kernel runs: Python's handler raises when numba
-                # hands the result back, and numba wraps that KeyboardInterrupt in a
-                # SystemError; the caller sees the interruption itself
-                if isinstance(exc.__cause__, KeyboardInterrupt):
-                    raise exc.__cause__ from None
-                raise
+            k, status = stepper(
+                (nsteps - done, self.step, every, resume), self.material.view(),
+                self.tables(), Integrator(self.dt, self.gravity, self.damping), self.gain,
+                self._scratch,
+                (self._pos_ref, self._max_move(), self._size_ref, self._coord_ref),
+                self.counts)
             done += k
             self.step += k
             resume = status == Status.PAUSED
