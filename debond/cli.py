@@ -280,6 +280,7 @@ STEP_WORDS = {"a": "the preparation, from step a (box, grains, growth, packing)"
               "f": "the cementation, step f", "g": "the confinement, step g",
               "h": "the lateral loading, step h", "dissolution": "the dissolution",
               "label": "no step: a label (it names the case's files)",
+              "theory": "the two-phase theory measured beside the dissolution",
               "probe": "the strength probes that branch from the dissolution",
               "run": "no step: a setting of the run (how fast, not what; it names no file)"}
 """Each step a parameter may first act in (``demcore.protocol.params.STEPS``), in words."""

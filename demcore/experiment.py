@@ -50,13 +50,15 @@ from demcore.protocol.oedometer import Oedometer
 from demcore.protocol.params import CaseParams
 from demcore.protocol.phases import first_dissolution
 from demcore.protocol.prepare import Sample, flat_record
-from demcore.protocol.stages import (DISSOLUTION, PROBES, SAMPLE, STAGE, Stage, asked,
-                                     case_name, digest, upto)
+from demcore.protocol.prediction import split_at_h, stiffness_lost, twin_params
+from demcore.protocol.stages import (ADDED, DISSOLUTION, PROBES, SAMPLE, STAGE, THEORY, TWIN,
+                                     Stage, asked, case_name, digest, upto)
 from demcore.protocol.trackers import contact_young
 from demcore.results.checkpoint import load_checkpoint, save_checkpoint
 from demcore.results.files import NETCDF_LOCK, Lock, check_writable
 from demcore.results.provenance import check_same_code, code_identity
 from demcore.results.schema import ResultWriter
+from demcore.results.prediction import write_prediction
 from demcore.results.strength import Branch, probe_dataset, write_probes
 from demcore.results.vtk import SNAPSHOT_FIELDS, Series
 from demcore.yade.cases import oedometer_from_yade
@@ -287,8 +289,9 @@ def run_case(params: CaseParams, out_dir, *, until: str | None = None, from_samp
     """Run one case into ``out_dir`` (resuming it if a checkpoint is there) and return its
     Dataset. ``until``: the last stage to run (:data:`~demcore.protocol.stages.STAGES`): a
     preparation stage ('e', 'g', 'h') stores it and returns None; 'dissolution' runs the
-    case to its last bond; 'probes' then its strength probes (:func:`probe_case`). Default:
-    the last stage the case asks for (the probes with ``probe_xi``, else the dissolution).
+    case to its last bond; 'theory' and 'probes' then add the two-phase predictions
+    (:func:`theory_case`) and the strength probes (:func:`probe_case`), those of them the
+    case asks for. Default: the last stage the case asks for.
     ``from_sample``: a prepared sample of debond; ``from_yade``: a YADE state after h
     (:func:`demcore.yade.cases.oedometer_from_yade`), whose dissolution debond runs.
     ``on_event(event)`` receives every event of the run (:mod:`demcore.protocol.events`:
@@ -312,6 +315,10 @@ def run_case(params: CaseParams, out_dir, *, until: str | None = None, from_samp
     if not STAGE[until].asked(params):
         raise ParameterError(f"until = {until!r}: the case asks for no {until} (probe_xi is "
                              "empty); set probe_xi, e.g. 0,1")
+    if from_yade and params.theory == "on":
+        raise ParameterError("theory = 'on' measures its constants on debond's preparation "
+                             "of the case (its sample at h, its untreated twin): a case "
+                             "dissolved from a YADE state has neither; leave theory out")
     given = given_source(params, from_sample, from_yade)
     out = check_writable(out_dir)
     name = case_name(params)
@@ -321,9 +328,10 @@ def run_case(params: CaseParams, out_dir, *, until: str | None = None, from_samp
             return None
         with Lock(out / f"{name}.lock", f"case '{name}'"):
             ds, before = _dissolve(params, out, name, given, vtk_every, save_every)
-            if until == PROBES.name:
-                ds, probed = probe_case(params, out, name, ds)
-                before = before and not probed
+            for stage in ADDED[:ADDED.index(STAGE[until]) + 1] if STAGE[until] in ADDED else ():
+                if stage.asked(params):
+                    ds, ran = _ADD[stage.name](params, out, name, ds)
+                    before = before and not ran
         events.emit(Ended(ds.attrs["status"], str(out / f"{name}.nc"), before=before))
         return ds
 
@@ -403,11 +411,47 @@ def branch_file(name: str, xi: float) -> str:
     return f"{name}.branch_xi{xi:g}.npz"
 
 
-def probes_done(params: CaseParams, attrs: dict) -> bool:
-    """Whether a results file's attributes hold the probes the case asks for (none asked:
-    True)."""
-    return not params.probe_xi or (attrs.get("probe_status") == "complete"
-                                   and attrs.get("probe_key") == digest(PROBES.key(params)))
+def added_done(params: CaseParams, attrs: dict) -> bool:
+    """Whether a results file's attributes hold every stage added to the dissolution that
+    the case asks for (the theory, the probes; :meth:`Stage.done`)."""
+    return all(stage.done(params, attrs) for stage in ADDED)
+
+
+def twin_record(params: CaseParams, out: Path) -> dict:
+    """The record of the case's untreated twin (:data:`~demcore.protocol.stages.TWIN`,
+    :func:`demcore.protocol.prediction.virgin_line`): read where it is stored in ``out``,
+    else run from the twin's stage g (:func:`prepared`, stored on the way) and stored; a
+    twin another process is storing is waited for."""
+    twin = twin_params(params)
+    with _stage_lock(out, twin, TWIN):
+        if not (out / TWIN.file(twin)).exists():
+            sample, _ = prepared(twin, out, until="g")
+            _store(out, TWIN, TWIN.run(twin, sample))
+    return _load_stage(out, twin, TWIN).record["twin"]
+
+
+def theory_case(params: CaseParams, out: Path, name: str, ds: xr.Dataset):
+    """The theory stage of a dissolved case: the two-phase predictions
+    (:func:`demcore.protocol.prediction.predict`) from the split of its prepared sample at
+    h, K_c of its preparation record and its twin (:func:`twin_record`), added to its
+    results file (``theory_status`` complete, ``theory_key``). A case that stopped before
+    its last bond is not predicted. Returns (Dataset, whether the theory ran now)."""
+    if ds.attrs.get("status") != "complete" or THEORY.done(params, ds.attrs):
+        return ds, False
+    sample = out / ds.attrs["prepared_sample"]
+    if not sample.exists():
+        raise StateError(f"case '{name}' started from '{sample.name}', which is not in "
+                         f"'{out}': its theory splits the stresses of that state at h")
+    oedo, meta = load_state(sample, params)
+    t0 = time.perf_counter()
+    twin = twin_record(params, out)
+    k_c = ds.attrs["prep_after_e_sigma_x"] / ds.attrs["prep_after_e_sigma_z"]
+    lost = stiffness_lost(ds.young_mean.values, ds.xi.values, params)
+    made = THEORY.run(params, split_at_h(oedo, params), k_c, twin, lost)
+    made["wall_time"] = time.perf_counter() - t0
+    ds = write_prediction(out / f"{name}.nc", ds, made, key=digest(THEORY.key(params)),
+                          attrs=dict(twin_file=TWIN.file(twin_params(params))))
+    return ds, True
 
 
 def probe_case(params: CaseParams, out: Path, name: str, ds: xr.Dataset):
@@ -417,7 +461,7 @@ def probe_case(params: CaseParams, out: Path, name: str, ds: xr.Dataset):
     its last bond is not probed (its status says why). Returns (Dataset, whether probes
     ran now)."""
     nc = out / f"{name}.nc"
-    if ds.attrs.get("status") != "complete" or probes_done(params, ds.attrs):
+    if ds.attrs.get("status") != "complete" or PROBES.done(params, ds.attrs):
         return ds, False
     key, branches, sets = digest(PROBES.key(params)), [], []
     for k, xi in enumerate(params.probe_xi, start=1):
@@ -437,6 +481,10 @@ def probe_case(params: CaseParams, out: Path, name: str, ds: xr.Dataset):
                           else f"running ({k} of {len(params.probe_xi)})", key=key,
                           attrs=params.acting(("probe",)))
     return ds, True
+
+
+_ADD = {THEORY.name: theory_case, PROBES.name: probe_case}
+"""The runner of each stage added to the dissolution's results file."""
 
 
 def probe_source(path, xi: float | None = None) -> Path:

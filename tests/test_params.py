@@ -97,7 +97,7 @@ BAD = {
     "tol_unbalanced": [0.0, -0.01], "tol_pressure": [0.0, 1.0], "check_interval": [0],
     "min_checks": [0], "equilibrium_cap": [-1, 1.5], "wall_approach": ["placed", 1], "boundary": ["wall", "periodical", 1], "area_sampling": ["grids", 1], "local_preparation": ["cement", None], "servo_kp": [0.0], "servo_kp_d": [0.0, 1.5], "servo_scaling": ["stiffness", 1], "servo_law": ["stiff", 1], "servo_alpha": [0.0, 1.5], "vmax_top": [0.0], "vmax_lateral": [-2e-5],
     "dA_early": [0.0], "dA_late": [-0.05], "dA_switch": [1.5], "max_snapshots": [0],
-    "threads": [0, 2.5, 10**5],
+    "threads": [0, 2.5, 10**5], "theory": ["yes", True, 1],
     "probe_xi": [[0.5, 0.2], [-0.1], [1.5], "x", [0.5, 0.5], 3, True, {"xi": 0}],
     "probe_paths": [["activ"], ["active", "active"], "triax"], "probe_inertial": [0.0, 0.1],
     "probe_strain": [0.0, 0.6], "probe_window": [0.0, 0.6],

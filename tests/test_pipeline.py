@@ -25,8 +25,8 @@ from demcore.protocol.events import (Check, Ended, PhaseBegan, Snapshot, Started
                                      listening)
 from demcore.protocol.params import CaseParams, make_case
 from demcore.protocol.prepare import initial_sample
-from demcore.protocol.stages import (DISSOLUTION, PREPARATION, PROBES, STAGES, asked,
-                                     case_name, sample_file, upto)
+from demcore.protocol.stages import (ADDED, DISSOLUTION, PREPARATION, PROBES, STAGES, THEORY,
+                                     asked, case_name, sample_file, upto)
 from demcore.results.files import WAIT_POLL, Lock
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,24 +39,30 @@ def sha8(values):
 
 def test_a_case_file_is_named_by_every_parameter_but_the_run_settings():
     """NAME = readable fields, then the SHA-1 of every parameter (as netCDF attributes)
-    that acts on the dissolution: threads and the probes' parameters excluded, so a case
-    run on 2 threads, or probed, is the same case, and its results file the same file."""
+    that acts on the dissolution: threads, the theory's and the probes' parameters
+    excluded, so a case run on 2 threads, with its theory, or probed, is the same case, and
+    its results file the same file."""
     params = make_case("13MB", 1e6, 0.7, grains=200, preset="fast")
     acts = {f.name: f.metadata["acts"] for f in dataclasses.fields(CaseParams)}
     attrs = {name: value for name, value in params.to_attrs().items()
-             if acts[name] not in ("run", "probe")}
+             if acts[name] not in ("run", "theory", "probe")}
     assert case_name(params) == f"13MB_P1e+06_k0.7_global_N200_s0_fast_{sha8(attrs)}"
     two = dataclasses.replace(params, threads=2)
     probed = dataclasses.replace(params, probe_xi=(0.0, 1.0))
+    predicted = dataclasses.replace(params, theory="on")
     for stage in STAGES:
-        assert stage.file(two) == stage.file(params) == stage.file(probed), stage.name
+        assert (stage.file(two) == stage.file(params) == stage.file(probed)
+                == stage.file(predicted)), stage.name
 
 
 def test_each_stage_is_keyed_by_the_steps_it_declares_and_holds_the_keys_before_it():
     params = make_case("2T", 1e5, 0.2, grains=100, preset="fast")
     acts = {f.name: f.metadata["acts"] for f in dataclasses.fields(CaseParams)}
-    for before, stage in zip(STAGES, STAGES[1:]):
+    chain = STAGES[:STAGES.index(DISSOLUTION) + 1]
+    for before, stage in zip(chain, chain[1:]):
         assert set(before.key(params)) - set(before.derived) <= set(stage.key(params))
+    for stage in ADDED:  # the theory and the probes each add to the dissolution, apart
+        assert set(DISSOLUTION.key(params)) <= set(stage.key(params))
     for stage in STAGES:
         declared = {name for name, step in acts.items() if step in stage.acts}
         assert set(stage.key(params)) == declared | set(stage.derived), stage.name
@@ -64,7 +70,7 @@ def test_each_stage_is_keyed_by_the_steps_it_declares_and_holds_the_keys_before_
     # cementations of equal modulus share it, a k0_init apart shares a-g
     other_k0 = dataclasses.replace(params, k0_init=0.7)
     assert [s.file(params) == s.file(other_k0) for s in STAGES] == [True, True, False, False,
-                                                                    False]
+                                                                    False, False]
     assert sample_file(params, "e").endswith(".after_e.npz")
     assert [s.name for s in upto("g")] == ["e", "g"]
     assert [s.name for s in PREPARATION] == ["e", "g", "h"] and not DISSOLUTION.stored
@@ -73,6 +79,10 @@ def test_each_stage_is_keyed_by_the_steps_it_declares_and_holds_the_keys_before_
     probed = dataclasses.replace(params, probe_xi=(0.0,))
     assert asked(probed)[-1] is PROBES and PROBES.file(probed) == DISSOLUTION.file(probed)
     assert PROBES.key(probed) != PROBES.key(dataclasses.replace(probed, probe_xi=(1.0,)))
+    # so is the theory, by theory = 'on', before the probes
+    both = dataclasses.replace(probed, theory="on")
+    assert [s.name for s in asked(both)][-2:] == ["theory", "probes"]
+    assert THEORY.file(both) == DISSOLUTION.file(both)
 
 
 def test_a_dissolution_tells_its_events_in_order(tmp_path):

@@ -130,6 +130,28 @@ def test_two_phase_virgin_skeleton_matches_brute_force(case):
                                rtol=0, atol=EXACT)
 
 
+@pytest.mark.parametrize("k_t", [None, 0.38])
+@pytest.mark.parametrize("case", CASES, ids=list(CASES))
+def test_curve_from_the_split_stresses_matches_brute_force(case, k_t):
+    """two_phase_k0_split, given the brute force's own phase stresses after loading (as the
+    DEM gives them split contact by contact), its stiffness ratio r = M_b / M_u and the bond
+    phase's lambda_b / M_b, equals the 3x3 solve at every xi, for an elastic (K_t =
+    nu_u/(1 - nu_u)) and a virgin skeleton. Tolerance EXACT: exact linear algebra."""
+    params = CASES[case]
+    expected, sigma_u, sigma_b = brute_two_phase(XI, **params, k_t=k_t)
+
+    def m_of(e, nu):  # constrained modulus M = lambda + 2 G [Pa]
+        return e * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+
+    nu_u, nu_b = params["nu_u"], params["nu_b"]
+    got = theory.two_phase_k0_split(
+        XI, sigma_h=sigma_u[0] + sigma_b[0], sigma_b_h=sigma_b[0], sigma_b_v=sigma_b[2],
+        p_conf=params["p_conf"], k_t=nu_u / (1 - nu_u) if k_t is None else k_t,
+        k_el=nu_b / (1 - nu_b),
+        stiffness_ratio=m_of(params["e_b"], nu_b) / m_of(params["e_u"], nu_u))
+    np.testing.assert_allclose(got, expected, rtol=0, atol=EXACT)
+
+
 @pytest.mark.parametrize("case", CASES, ids=list(CASES))
 def test_loading_split_and_final_from_stresses(case):
     """Loading stresses equal the brute-force phase stresses, and k0_final_from_stresses

@@ -62,6 +62,7 @@ from theory.superposition import (
     two_phase_k0_final,
     two_phase_k0_final_from_stresses,
     two_phase_k0_linear,
+    two_phase_k0_split,
     two_phase_loading_stresses,
     vaughan_kwan_k0,
 )
@@ -103,6 +104,7 @@ __all__ = [
     "two_phase_k0_final",
     "two_phase_k0_final_from_stresses",
     "two_phase_k0_linear",
+    "two_phase_k0_split",
     "two_phase_loading_stresses",
     "vaughan_kwan_k0",
     "z_excess",

@@ -269,3 +269,56 @@ def two_phase_k0_linear(xi, *, k0_init, beta, k0_attractor):
     beta = check_range("beta", beta, 0.0, 1.0)
     k0_attractor = check_nonnegative("k0_attractor", k0_attractor)
     return k0_init + xi * beta * (k0_attractor - k0_init)
+
+
+def two_phase_k0_split(xi, *, sigma_h, sigma_b_h, sigma_b_v, p_conf, k_t, k_el,
+                       stiffness_ratio):
+    r"""k0(xi) of the two-phase model from a measured split of the stresses at the end of
+    loading (§2.2 with the phase stresses given, not modelled).
+
+    .. math::
+
+        k_0(\xi) = \frac{1}{P_{conf}}\left[\sigma_h - \xi\,\sigma^b_h
+            + \frac{K_t + (1 - \xi)\,r\,K_{el}}{1 + (1 - \xi)\,r}\;\xi\,\sigma^b_v\right],
+        \qquad r = M_b / M_u
+
+    the vertical strain d eps_v = xi sigma^b_v / (M_u + (1 - xi) M_b) that holds sigma_v at
+    P_conf as the bond phase softens, answered laterally by the skeleton (K_t M_u) and by
+    what is left of the bonds ((1 - xi) lambda_b = (1 - xi) r K_el M_u, the bond phase on
+    the skeleton's geometry).
+
+    Parameters
+    ----------
+    xi : array_like
+        Fraction of the bond phase's stiffness lost [-], in [0, 1].
+    sigma_h : float
+        Total lateral stress at the end of loading [Pa] (k0_init P_conf).
+    sigma_b_h, sigma_b_v : float
+        The parts of the lateral and vertical stress the bonds hold [Pa].
+    p_conf : float
+        Vertical stress held during the dissolution [Pa], > 0.
+    k_t, k_el : float
+        The skeleton's incremental ratio of the transfer and its elastic ratio
+        lambda/M [-], >= 0.
+    stiffness_ratio : float
+        r = M_b / M_u [-], >= 0 (E_b / E_u for equal Poisson ratios).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        k0 [-], shaped like ``xi``: sigma_h / P_conf at xi = 0, and
+        :func:`two_phase_k0_final_from_stresses` at xi = 1 (the terms in r drop out).
+
+    Notes
+    -----
+    :func:`two_phase_k0` with its loading split (:func:`two_phase_loading_stresses`)
+    replaced by the measured one, and lambda_b / M_b = K_el. Derived [D],
+    docs/theory.md §5.
+    """
+    xi = check_range("xi", xi, 0.0, 1.0)
+    p_conf = check_positive("p_conf", p_conf)
+    k_t = check_nonnegative("k_t", k_t)
+    k_el = check_nonnegative("k_el", k_el)
+    r = check_nonnegative("stiffness_ratio", stiffness_ratio)
+    left = (1.0 - xi) * r
+    return (sigma_h - xi * sigma_b_h + (k_t + left * k_el) / (1.0 + left) * xi * sigma_b_v) / p_conf

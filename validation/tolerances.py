@@ -58,3 +58,11 @@ ENERGY_DRIFT = 1e-3
 #: benchmarks/time_vs_error.py). 0.03 is the first plus three times the second; the wrong
 #: skeleton (the untreated material's K0,NC of 0.33 for 0.40) misses by 0.05.
 K0_PREDICTION = 0.03
+
+#: K_el of the untreated twin (a reload at the end of its virgin loading) against a reload of
+#: the case's debonded state at the same P/E (test_theory_dem): two packings of one skeleton.
+#: K_el scatters from seed to seed over 0.24-0.26 at 200 grains (docs/theory.md §5, 5
+#: seeds: sd about 0.008); 0.02 is between two and three of those sd. The bonded sample's
+#: reload at h (P/E_cem, no sliding) is 0.03 lower: a tolerance that hides that would not
+#: tell the two states apart.
+K_EL_REPEAT = 0.02

@@ -72,14 +72,17 @@ PRESETS = MappingProxyType({
 })
 """Presets: name -> the values that differ from the dataclass defaults (the paper's)."""
 
-STEPS = ("a", "f", "g", "h", "dissolution", "label", "probe", "run")
+STEPS = ("a", "f", "g", "h", "dissolution", "label", "theory", "probe", "run")
 """When a parameter first acts: in the preparation (docs/model.md §5: from step a, at the
 cementation f, the confinement g, the lateral loading h), in the dissolution (§6), in the
-strength probes that branch from it (``probe_*``: they leave the dissolution as it is), or
-never: ``preset`` only labels where the values came from (it names the case's files), and
+theory measured beside it (``theory``) or the strength probes that branch from it
+(``probe_*``: both leave the dissolution as it is), or never: ``preset`` only labels where the values came from (it names the case's files), and
 a setting of the run (``threads``) changes how fast, not what, and names no file."""
 RESULT_STEPS = ("a", "f", "g", "h", "dissolution", "label")
 """The steps whose parameters make a case's dissolution what it is: they name its files."""
+THEORIES = ("off", "on")
+"""``theory``: whether a case measures the constants of the two-phase model on its own
+packing and stores the predictions beside its k0(xi) (:mod:`demcore.protocol.prediction`)."""
 PROBE_PATHS = ("active", "passive", "triaxial")
 """The strength probes' stress paths (:mod:`demcore.protocol.probes`)."""
 
@@ -222,6 +225,10 @@ class CaseParams:
     Dissolution (§6): ``dA_early``, ``dA_late`` [e^m_log um^2] dA over e^{m_log} um^2 before
     and after ``dA_switch`` [-] of the bonds are broken; ``max_snapshots`` [-] safety cap on
     increments.
+    Theory (docs/theory.md §5, :mod:`demcore.protocol.prediction`): ``theory`` 'on' measures
+    the two-phase model's constants on the case's own packing (K0,NC and K_el of its
+    untreated twin, K_c, the split of the stresses at h) and stores the predictions beside
+    the DEM's k0(xi); 'off' (default) does not.
     Strength probes (docs/strength.md, :mod:`demcore.protocol.probes`): ``probe_xi`` [-]
     the debonding factors, increasing in [0, 1], at whose first snapshot at or past each a
     copy of the state is driven along ``probe_paths`` (some of :data:`PROBE_PATHS`; empty
@@ -297,6 +304,7 @@ class CaseParams:
                             acts="dissolution")
     dA_switch: float = _param("", _UNIT, default=0.95, acts="dissolution")
     max_snapshots: int = _param("", _COUNT, int, 10000, acts="dissolution")
+    theory: str = _param("", THEORIES, str, "off", acts="theory", older="off")
     probe_xi: tuple = _param("", _UNIT, tuple, (), acts="probe", older=())
     probe_paths: tuple = _param("", PROBE_PATHS, tuple, PROBE_PATHS, acts="probe",
                                 older=PROBE_PATHS)

@@ -6,15 +6,21 @@ A case is a pipeline (docs/model.md §5-§6)::
     e            a-e     a, with E_cem and P_cementation           HEAD.after_e.npz
     g            f-g     a, f, g                                   HEAD.after_g.npz
     h            h       a, f, g, h                                HEAD.sample.npz
-    dissolution  §6      the steps of the results (not the probes   NAME.nc
-                         nor the run's threads)
+    dissolution  §6      the steps of the results (not the theory,  NAME.nc
+                         the probes nor the run's threads)
+    theory       theory  the dissolution's and ``theory``           NAME.nc (added to it)
     probes       probes  the dissolution's and the probes'         NAME.nc (added to it)
+
+and beside them the untreated twin of a case's skeleton (:data:`TWIN`, keyed by the twin's
+a-g and the softening ratio: HEAD.twin.npz), which the theory measures its constants on.
 
 Each preparation stage stores its end state (with the random generator's), shared by every
 case whose parameters agree with it on the stage's key: a study prepares each skeleton once,
 and the three k0_init of a cementation and pressure share a-g. The dissolution writes the
-case's results; the strength probes, asked for by ``probe_xi``, branch from its snapshots
-(:mod:`demcore.protocol.probes`) and add theirs to the same file. :data:`STAGES` is the one
+case's results; the theory, asked for by ``theory = 'on'``, adds the two-phase model's
+predictions from constants measured on the case's packing and its twin
+(:mod:`demcore.protocol.prediction`); the strength probes, asked for by ``probe_xi``, branch
+from its snapshots (:mod:`demcore.protocol.probes`) and add theirs to the same file. :data:`STAGES` is the one
 table: the stage keys and file names below, the
 search for the deepest stored stage and ``run_case(until=...)``
 (:mod:`demcore.experiment`), the in-memory :func:`prepare`, the sweep's plan
@@ -33,6 +39,7 @@ from typing import Callable
 from demcore.errors import ParameterError
 from demcore.protocol.dissolve import Dissolution
 from demcore.protocol.params import RESULT_STEPS, CaseParams
+from demcore.protocol.prediction import predict, virgin_line
 from demcore.protocol.prepare import Sample, confine, load_lateral, skeleton
 from demcore.protocol.probes import probe
 
@@ -51,11 +58,14 @@ class Stage:
     function that runs it: a preparation stage ``run(params, before) -> Sample`` from the
     :class:`~demcore.protocol.prepare.Sample` the stage before left (None for the first),
     the dissolution ``run(dissolution, oedo)``, the increments' snapshots one by one
-    (:meth:`demcore.protocol.dissolve.Dissolution.run`), the probes ``run(oedo)`` from one
-    branch state (:func:`demcore.protocol.probes.probe`); ``stored``: the stage's end state
-    is stored and shared (a preparation stage), else it writes the case's results;
-    ``into``: the stage whose file this one adds to (its own name then names no file);
-    ``asked(params)``: whether a case runs the stage (the probes only with ``probe_xi``)."""
+    (:meth:`demcore.protocol.dissolve.Dissolution.run`), the theory
+    ``run(params, split, k_c, twin, xi)`` (:func:`demcore.protocol.prediction.predict`),
+    the probes ``run(oedo)`` from one branch state (:func:`demcore.protocol.probes.probe`);
+    ``stored``: the stage's end state is stored and shared (a preparation stage), else it
+    writes the case's results; ``into``: the stage whose file this one adds to (its own
+    name then names no file), ``mark`` the prefix of the attributes that say how far it got
+    there (``MARK_status``, ``MARK_key``); ``asked(params)``: whether a case runs the stage
+    (the theory only with ``theory = 'on'``, the probes only with ``probe_xi``)."""
 
     name: str
     steps: str
@@ -66,6 +76,7 @@ class Stage:
     derived: tuple = ()
     stored: bool = True
     into: "Stage | None" = None
+    mark: str = ""
     asked: Callable[[CaseParams], bool] = lambda params: True
 
     def key(self, params: CaseParams) -> dict:
@@ -96,6 +107,14 @@ class Stage:
                 return name, attrs.get(name), value
         return None
 
+    def done(self, params: CaseParams, attrs: dict) -> bool:
+        """Whether the results file's attributes ``attrs`` hold this stage, added to it
+        with the case's parameters (``MARK_status`` complete, ``MARK_key`` the digest of
+        :meth:`key`); a stage the case does not ask for is done."""
+        return not self.asked(params) or (
+            attrs.get(f"{self.mark}_status") == "complete"
+            and attrs.get(f"{self.mark}_key") == digest(self.key(params)))
+
 
 def _n_s(params):
     return f"N{params.grains}_s{params.seed}"
@@ -115,10 +134,20 @@ STAGES = (
     Stage("h", "h", ("a", "f", "g", "h"), ".sample.npz",
           lambda p: f"{p.cementation}_P{p.pressure:g}_k{p.k0_init:g}_{_n_s(p)}", load_lateral),
     _DISSOLUTION,
+    Stage("theory", "theory", RESULT_STEPS + ("theory",), ".nc", _DISSOLUTION.head, predict,
+          stored=False, into=_DISSOLUTION, mark="theory", asked=lambda p: p.theory == "on"),
     Stage("probes", "probes", RESULT_STEPS + ("probe",), ".nc", _DISSOLUTION.head, probe,
-          stored=False, into=_DISSOLUTION, asked=lambda p: bool(p.probe_xi)),
+          stored=False, into=_DISSOLUTION, mark="probe", asked=lambda p: bool(p.probe_xi)),
 )
 """The pipeline of a case, in the order its stages run."""
+
+TWIN = Stage("twin", "twin", ("a", "f", "g"), ".twin.npz",
+             lambda p: f"twin_{p.cementation}_P{p.pressure:g}_{_n_s(p)}", virgin_line,
+             derived=("young_cemented",))
+"""The untreated twin's virgin loading (:func:`demcore.protocol.prediction.virgin_line`),
+run on the twin's parameters (:func:`demcore.protocol.prediction.twin_params`) from its
+stored stage g and stored itself: one per skeleton and softening ratio, shared by every
+case of it that asks for the theory."""
 
 STAGE = {stage.name: stage for stage in STAGES}
 PREPARATION = tuple(stage for stage in STAGES if stage.stored)
@@ -127,11 +156,15 @@ prepared sample (h)."""
 SAMPLE = STAGE["h"]
 """The last preparation stage: its file is the prepared sample (``--from-sample``)."""
 DISSOLUTION = STAGE["dissolution"]
+THEORY = STAGE["theory"]
 PROBES = STAGE["probes"]
+ADDED = tuple(stage for stage in STAGES if stage.into is DISSOLUTION)
+"""The stages that add to the results file of the dissolution: the theory, the probes."""
 
 
 def asked(params: CaseParams) -> tuple:
-    """The stages the case ``params`` runs, in order (the probes only with ``probe_xi``)."""
+    """The stages the case ``params`` runs, in order (the theory only with ``theory =
+    'on'``, the probes only with ``probe_xi``)."""
     return tuple(stage for stage in STAGES if stage.asked(params))
 
 

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from demcore.results.files import NETCDF_LOCK, Lock, atomic_write, check_writable
 from demcore.results.provenance import code_identity
 from demcore.errors import ParameterError, PhysicalStop, StateError
-from demcore.experiment import finished, probes_done, run_case
+from demcore.experiment import added_done, finished, run_case
 from demcore.protocol.params import AXES, CaseParams
 from demcore.protocol.stages import PREPARATION, asked
 from demcore.study.grid import JOBQUEUE, Case, count
@@ -338,9 +338,9 @@ def _status_of(path):
 
 def _complete(out, case):
     """Whether a case's results file says ``status = complete`` and holds the probes it
-    asks for (:func:`demcore.experiment.probes_done`)."""
+    asks for (:func:`demcore.experiment.added_done`)."""
     attrs = _attrs_of(out / f"{case.name}.nc")
-    return attrs.get("status") == "complete" and probes_done(case.params, attrs)
+    return attrs.get("status") == "complete" and added_done(case.params, attrs)
 
 
 def _stopped_file(status):
