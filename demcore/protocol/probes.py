@@ -49,6 +49,14 @@ RECORDS_PER_WINDOW = 20
 #: faces must outpace the elastic response to the driven ones (a Poisson-like ratio below 1
 #: per driven face, two of them)
 FOLLOW = 4.0
+#: the least span of the circles' minor principal stresses over their mean,
+#: (max - min) sigma_3 / |mean sigma_3| [-], for them to fix an envelope (:func:`probe_set`):
+#: the envelope's intercept (its cohesion) and, where the strength is frictional, its slope
+#: carry sqrt(2) |mean sigma_3| / span times the relative error of the circles' strengths,
+#: at 0.3 at most 4.7 times: circles known to 2 % (a peak is resolved to tol_pressure
+#: sigma_z, 1 % under the preset fast, on sigma_1 and on sigma_3; the seed scatter of K_p at
+#: xi = 1 is 2 %, docs/strength.md) fix N to within 10 %, q_u to within 10 % of their sigma_1
+SIGMA_3_SPREAD = 0.3
 
 
 @dataclass
@@ -182,8 +190,9 @@ class ProbeSet:
     """The paths driven from one branch: ``paths`` {path: :class:`PathResult`} and the
     Mohr-Coulomb ``envelope`` of the circles of those that peaked
     (:class:`theory.envelope.MohrCoulombEnvelope`; two circles: their common tangent, more:
-    the least-squares fit with its 95 % intervals; None with fewer than two, or where the
-    circles fix no real, positive friction angle: ``envelope_note`` says why)."""
+    the least-squares fit with its 95 % intervals; None with fewer than two, where their
+    sigma_3 spread too little to fix one, or where they fix no real, positive friction
+    angle: ``envelope_note`` says why, :func:`probe_set`)."""
 
     paths: dict
     envelope: object = None
@@ -195,7 +204,7 @@ def probe(oedo: Oedometer, xi: float = math.nan, confinement: float | None = Non
     """Drive a copy of ``oedo`` along each of its case's ``probe_paths``
     (:func:`drive`, the triaxial at ``confinement`` [Pa] if given; a
     :class:`~demcore.protocol.events.Probed` event for each, naming the branch's debonding
-    factor ``xi``), then fit the envelope to the circles at failure."""
+    factor ``xi``), then fit the envelope to the circles at failure (:func:`probe_set`)."""
     params = oedo.params
     arrays, meta = oedo.state()
     paths = {}
@@ -203,12 +212,55 @@ def probe(oedo: Oedometer, xi: float = math.nan, confinement: float | None = Non
         paths[path] = result = drive(Oedometer.restore(arrays, meta, params), path,
                                      confinement if path == "triaxial" else None)
         emit(Probed(xi, path, result.outcome, result.ratio, result.steps))
+    return probe_set(paths)
+
+
+def probe_set(paths: dict) -> ProbeSet:
+    r"""The :class:`ProbeSet` of ``paths`` {path: :class:`PathResult`}: the Mohr-Coulomb
+    envelope of the circles of the paths that failed ('peak' or 'unconfined'), or None and
+    the note why.
+
+    The criterion is a line in (sigma_3, sigma_1) [Pa],
+    :math:`\sigma_1 = N \sigma_3 + q_u` with :math:`N = (1 + \sin\phi') / (1 - \sin\phi')`
+    and the unconfined strength :math:`q_u = 2 c \sqrt{N}` (Labuz & Zang 2012). The circles
+    fix its slope N over the span of their minor stresses,
+    :math:`\Delta\sigma_3 = \max \sigma_3 - \min \sigma_3`, and its intercept q_u, at
+    :math:`\sigma_3 = 0`, by extrapolating over the distance :math:`|\bar\sigma_3|` of
+    their mean. With each circle's sigma_1 known to :math:`\delta\sigma_1` (an error of
+    sigma_3 adds :math:`N \delta\sigma_3` to it),
+
+    .. math:: \delta N \le \frac{\sqrt 2\, \delta\sigma_1}{\Delta\sigma_3}, \qquad
+              \delta q_u = \sqrt{\frac{\delta\sigma_1^2}{n}
+              + \bar\sigma_3^2\, \delta N^2}
+              \approx \frac{\sqrt 2\, |\bar\sigma_3|}{\Delta\sigma_3}\, \delta\sigma_1
+
+    (two circles: equalities; n circles: the least-squares slope's error
+    :math:`\delta\sigma_1 / \sqrt{S_{33}}` is at most the bound, as
+    :math:`S_{33} = \sum (\sigma_{3,i} - \bar\sigma_3)^2 \ge \Delta\sigma_3^2 / 2`).
+    Where the strength is frictional, :math:`\bar\sigma_1 \approx N \bar\sigma_3`, the
+    relative error :math:`\delta N / N` is the same factor times
+    :math:`\delta\sigma_1 / \bar\sigma_1`. So circles with
+
+    .. math:: \Delta\sigma_3 < S\, |\bar\sigma_3|, \qquad S = \mathtt{SIGMA\_3\_SPREAD}
+
+    fix no envelope: their tangent's slope and cohesion are the scatter of their strengths
+    (two circles of one sigma_3 touch each other there, and their common tangent is the line
+    sigma = sigma_3, phi' = 90 deg, whatever their strengths). None as well with fewer than
+    two circles, where they fix no real angle (one inside another), or where phi' <= 0.
+    Two circles: their common tangent (:func:`theory.envelope.tangent_envelope`), more: the
+    least-squares fit (:func:`theory.envelope.fit_envelope`)."""
     failed = [r for r in paths.values() if r.outcome in ("peak", "unconfined")]
     if len(failed) < 2:
         return ProbeSet(paths, None, f"{len(failed)} path(s) reached a peak: an envelope "
                                      "needs two circles")
     s1 = np.array([r.sigma_1 for r in failed])
     s3 = np.array([r.sigma_3 for r in failed])
+    span, mean = float(np.ptp(s3)), float(np.mean(s3))
+    if span < SIGMA_3_SPREAD * abs(mean):
+        return ProbeSet(paths, None, f"the circles' sigma_3 span {span / 1e6:.3g} MPa, "
+                                     f"{100 * span / abs(mean):.1f} % of their mean "
+                                     f"{mean / 1e6:.3g} MPa (an envelope needs "
+                                     f"{100 * SIGMA_3_SPREAD:.0f} %): they fix no envelope")
     try:
         envelope = (tangent_envelope(s1, s3) if len(failed) == 2 else fit_envelope(s1, s3))
     except ValueError as exc:  # the circles fix no real angle (one inside another)
