@@ -5,8 +5,11 @@
 The figures (:data:`FIGURES`) and tables (the study's findings, preparation bonds,
 Mohr-Coulomb check, the fault answer of :mod:`reports.fault`, also as CSV) are drawn from
 :func:`demcore.results.store.open_study`; each has a caption that says what it shows and
-which cases it draws. A figure with no case to draw is not drawn: its caption stands in the
-page in its place and says which cases are missing.
+which cases it draws. The theory section (:mod:`reports.theory`: the DEM against the
+two-phase theory measured on each case's packing, for the cases run with theory = "on")
+gathers its figures and tables under one heading after the others. A figure with no case to
+draw is not drawn: its caption stands in the page in its place and says which cases are
+missing.
 Figures take the style of :mod:`reports.style` (200 dpi PNG, vector PDF, sized for a journal
 page). Matplotlib draws off screen (Figure objects, Agg for PNG); no window is opened and no
 pyplot state is touched.
@@ -32,11 +35,14 @@ from reports.size import bias_table, k0_size, size_table
 from reports.findings import findings_table
 from reports.style import context, save
 from reports.stress import check_phi, failure_table, friction_angle, mohr
+from reports.theory import NAMES as THEORY_NAMES
+from reports.theory import k0_theory, summary_line, summary_table, theory_scatter, theory_table
 
 FIGURES = (k0_xi, k0_models, k0_variants, micro_xi, k0_surface, delta_k0, force_polar,
-           force_extremes, rupture_modes, mohr, k0_window, strength_xi, k0_size)
+           force_extremes, rupture_modes, mohr, k0_window, strength_xi, k0_size, k0_theory,
+           theory_scatter)
 """The figure functions, in the report's order (``mohr`` also takes the friction angle,
-``k0_window`` the fault friction)."""
+``k0_window`` the fault friction; the last two are the theory section's)."""
 
 _STYLE = ("body{font-family:sans-serif;max-width:75em;margin:auto;padding:1em;color:#222}"
           "figure{margin:2em 0}img{max-width:100%;border:1px solid #ddd}"
@@ -86,7 +92,7 @@ def build_report(directory, out=None, *, phi_deg=None, fault_dip=DIP, fault_fric
     failures, stopped, sweep = _outcomes(Path(directory) / STATUS_FILE)
     tables = [findings_table(runs, stopped), preparation_table(runs), failure_table(runs, phi),
               fault_table(runs, phi, fault_dip, fault_friction), size_table(runs),
-              bias_table(runs)]
+              bias_table(runs), theory_table(runs), summary_table(runs)]
     for table in tables:
         with open(out / f"{table.name}.csv", "w", newline="") as fh:
             csv.writer(fh).writerows([table.header, *table.rows])
@@ -146,23 +152,30 @@ def _page(study, runs, plots, tables, failures, stopped, sweep):
     parts.append("<h2>Contents</h2><ol>" + "".join(
         f'<li><a href="#{p.name}">{e(p.name)}</a></li>' for p in plots) + "".join(
         f'<li><a href="#{t.name}">{e(t.name)}</a> (table)</li>' for t in tables) + "</ol>")
+    figures = list(enumerate(plots, 1))
+    numbered = list(enumerate(tables, 1))
     parts.append("<h2>Figures</h2>")
-    for n, plot in enumerate(plots, 1):
-        if plot.figure is None:
-            parts.append(f'<p id="{plot.name}" class="missing"><b>Figure {n} ({e(plot.name)}), '
-                         f'not drawn.</b> {e(plot.caption)}</p>')
-            continue
-        parts.append(
-            f'<figure id="{plot.name}"><a href="{plot.name}.pdf"><img src="{plot.name}.png" '
-            f'alt="{e(plot.name)}"></a><figcaption><b>Figure {n} ({e(plot.name)}).</b> '
-            f'{e(plot.caption)} [<a href="{plot.name}.png">PNG</a>, '
-            f'<a href="{plot.name}.pdf">PDF</a>]</figcaption></figure>')
+    parts += [_figure(plot, n) for n, plot in figures if plot.name not in THEORY_NAMES]
     parts.append("<h2>Tables</h2>")
-    for n, table in enumerate(tables, 1):
-        parts.append(_table(table, n))
+    parts += [_table(table, n) for n, table in numbered if table.name not in THEORY_NAMES]
+    parts.append('<h2 id="theory-section">The DEM against the two-phase theory</h2>'
+                 f"<p>{e(summary_line(runs))}</p>")
+    parts += [_figure(plot, n) for n, plot in figures if plot.name in THEORY_NAMES]
+    parts += [_table(table, n) for n, table in numbered if table.name in THEORY_NAMES]
     parts.append(_case_list(runs))
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
+
+
+def _figure(plot, n):
+    e = html.escape
+    if plot.figure is None:
+        return (f'<p id="{plot.name}" class="missing"><b>Figure {n} ({e(plot.name)}), '
+                f'not drawn.</b> {e(plot.caption)}</p>')
+    return (f'<figure id="{plot.name}"><a href="{plot.name}.pdf"><img src="{plot.name}.png" '
+            f'alt="{e(plot.name)}"></a><figcaption><b>Figure {n} ({e(plot.name)}).</b> '
+            f'{e(plot.caption)} [<a href="{plot.name}.png">PNG</a>, '
+            f'<a href="{plot.name}.pdf">PDF</a>]</figcaption></figure>')
 
 
 def _table(table, n):

@@ -56,12 +56,17 @@ def check_figures(html_path):
 def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     small_sweep(tmp_path)
     page = check_figures(build_report(tmp_path))
-    # every figure has cases to draw in this sweep but k0_size, which needs several N, and
-    # the two of the strength probes, which no case of it ran
-    assert page.count("Not drawn") == 3
+    # every figure has cases to draw in this sweep but k0_size, which needs several N, the
+    # two of the strength probes and the two of the theory, which no case of it ran
+    assert page.count("Not drawn") == 5
     assert "Not drawn: the study has no case run at more than one grain count N" in page
     assert "Not drawn: the study has no case with strength probes (probe_xi)" in page
     assert "Not drawn: the study has no case with strength probes and an envelope" in page
+    assert page.count("Not drawn: the study has no case run with theory = &quot;on&quot; (no "
+                      "case set it)") == 2
+    # the theory section stands, its tables empty, saying that theory = "on" was not set
+    assert '<h2 id="theory-section">' in page
+    assert page.count("no case of the study ran with theory = &quot;on&quot;") == 3
     assert "Cases: 10 cases" in page  # rupture modes: every case
     assert "Cases: 9 cases" in page  # delta k0: the main grid's cases
     assert "5 of 5 cases lie inside the window. Cases: 5 cases" in page  # k0(xi): global
@@ -69,7 +74,8 @@ def test_report_of_a_small_sweep_has_every_figure(tmp_path):
     assert ("<b>sweep</b>: 1 cases: 0 complete, 0 stopped (a physical outcome), 1 failed, 0 not "
             "run to the end</li>") in page  # the status file's one case: over, not partial
     report = tmp_path / "report"
-    for table in ("findings", "preparation_bonds", "failure", "fault"):
+    for table in ("findings", "preparation_bonds", "failure", "fault", "theory",
+                  "theory_summary"):
         assert f'<table id="{table}">' in page and (report / f"{table}.csv").stat().st_size > 0
     rows = (report / "preparation_bonds.csv").read_text().splitlines()
     assert len(rows) == 1 + 10 and rows[1].endswith(",400,390,380,20,5.0")
