@@ -319,6 +319,11 @@ def run_case(params: CaseParams, out_dir, *, until: str | None = None, from_samp
         raise ParameterError("theory = 'on' measures its constants on debond's preparation "
                              "of the case (its sample at h, its untreated twin): a case "
                              "dissolved from a YADE state has neither; leave theory out")
+    if (from_sample and params.theory == "on"
+            and Path(from_sample).resolve().parent != Path(out_dir).resolve()):
+        raise ParameterError(f"theory = 'on' splits the stresses of the case's sample at h: "
+                             f"'{from_sample}' must lie in the output folder '{out_dir}' "
+                             "(copy it there), or leave theory out")
     given = given_source(params, from_sample, from_yade)
     out = check_writable(out_dir)
     name = case_name(params)

@@ -78,7 +78,10 @@ def test_the_stiffness_lost_follows_the_mean_modulus():
                                [0.0, 0.3, 1.0])
 
 
-def test_a_case_from_a_yade_state_with_theory_is_refused(tmp_path):
+def test_a_case_from_a_yade_state_or_a_sample_elsewhere_with_theory_is_refused(tmp_path, out):
     with pytest.raises(ParameterError, match="theory = 'on'.*YADE state"):
         run_case(case(0.7, theory="on"), tmp_path, from_yade=YADE_SAMPLE)
+    sample = next(out.glob("13MB_P1e+06_k0.7_*.sample.npz"))
+    with pytest.raises(ParameterError, match="must lie in the output folder"):
+        run_case(case(0.7, theory="on"), tmp_path, from_sample=sample)
     assert not list(tmp_path.iterdir())
