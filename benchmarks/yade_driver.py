@@ -3,6 +3,7 @@
 
     yade -n -x -j1 benchmarks/yade_driver.py CASE.json OUTDIR [--trace=1,10,100,1000]
                    [--cell-servo=debond|peritriax]
+                   [--probe=active,triaxial [--probe-servo=debond,peritriax]]
 
 ``CASE.json`` is a debond case, every parameter resolved (``demcore.yade.cases.case_json``, or
 ``benchmarks/yade_compare.py``, which writes it and runs this): the same procedure, presets and
@@ -54,6 +55,29 @@ a wall's contacts, or the cell's K_a = sum kn n_a^4 l^2 / L_a^2 over the contact
   500-grain sample (the bang-bang of docs/yade_periodic.md §6: the stress of 4 steps in 5 a
   wrong-scale prediction); with globUpdate = 1 it reached it.
 
+``--probe=PATHS`` (some of active, passive, triaxial) runs, instead of the dissolution, the
+strength probes' paths from the state after h (xi = 0, the state ``after_h.npz`` holds), each
+from that same state (``O.saveTmp`` / ``O.loadTmp``), with ``demcore.protocol.probes.drive``'s
+rules: the strain rate eps' = I / (d sqrt(rho / p)) of the inertial number ``probe_inertial``,
+d = 2 r_mean, p the mean of the branch's three stresses (at least tol_pressure P); the driven
+faces at eps' (a wall at eps' L0 [m/s], its ``state.vel``; a cell face at the velocity gradient
+eps'), the held faces on the servo with a speed limit of at least FOLLOW eps' L0 (the maxY
+wall, or the cell's y face, is the third face: the active path drives x and y, the triaxial
+holds them at the branch's sigma_x); a record every round(probe_window / (20 eps' dt))
+steps, and the peak rule and end of ``drive``. Each path's record goes to
+``probe_PATH.json`` (``probe_PATH_SERVO.json`` in the cell): its curves (driven strain,
+sigma_x, sigma_y, sigma_z [Pa], eps_v), the peak and the settings
+(``validation/data/README.md``). debond's cell takes the gradient set before the first step
+in that step's motion of the cell; YADE defers the setter to Newton, so the driver installs
+it as ``velGrad`` itself (``O.cell.updateAttrs``) and the cell moves with it in the first
+prologue, as debond's. ``--probe-servo`` (the cell only; default ``--cell-servo``'s) names
+the held faces' law: ``debond`` (its servo, the same-sample reference), ``peritriax``
+(``PeriTriaxController`` put in after the interaction loop: the held axes stress-controlled
+at -sigma_branch, the driven ones strain-controlled at a log-strain goal 1 beyond where they
+stand, so that their rate sits at maxStrainRate = eps'; the held axes' maxStrainRate their
+speed limit over their length, renewed with the time step; globUpdate 1, prevGrow the
+gradient at the branch); both, comma-separated, one after the other.
+
 In the cell, the lateral face stops at the end of h by the velocity-gradient setter, which
 YADE defers to Newton: the cell of the next step would still move by the last gradient. The
 driver therefore runs one step more with x fixed (the top servo on) before it writes the
@@ -73,7 +97,8 @@ Writes in OUTDIR (plain files; ``debond import-yade OUTDIR`` makes the netCDF):
   broken by loading, dissolved surface, wall time) and YADE's own stresses of the last step
   (``sigma_x``, ``sigma_z`` [Pa], compression positive, and ``k0``: the walls' forces over
   their areas, or the cell's getStress);
-- ``done``: written last, once every bond is gone.
+- ``done``: written last, once every bond is gone;
+- with ``--probe``: ``after_h.npz`` and the paths' ``probe_*.json`` only.
 """
 import json
 import math
@@ -92,12 +117,19 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(
     sys.argv[0] if AS_SCRIPT and sys.argv and sys.argv[0].endswith(".py") else __file__)))
 from yade_export import scene_arrays  # noqa: E402  (the fixtures' format, walls or cell)
 
-TOP, LATERAL = 5, 1     # maxZ, maxX in aabbWalls order; the cell's faces are named alike
-AXIS = {TOP: 2, LATERAL: 0}
-FACTOR = {TOP: "vmax_top", LATERAL: "vmax_lateral"}
+TOP, LATERAL, SIDE = 5, 1, 3  # maxZ, maxX, maxY in aabbWalls order; the cell's faces alike
+FACES = (TOP, LATERAL, SIDE)
+AXIS = {TOP: 2, LATERAL: 0, SIDE: 1}
+FACE = {a: face for face, a in AXIS.items()}  # the face of each axis
+FACTOR = {TOP: "vmax_top", LATERAL: "vmax_lateral", SIDE: "vmax_lateral"}
 U = 1e-12               # m^2 per um^2
 CELL_SERVOS = ("debond", "peritriax")
 GLOB_UPDATE = 1         # PeriTriaxController's globUpdate under --cell-servo=peritriax
+PROBE_PATHS = ("active", "passive", "triaxial")
+# demcore.protocol.probes' constants (YADE's Python lacks numba: not imported; the driver
+# writes them with each path's record and validation/test_yade_probes.py checks them)
+RECORDS_PER_WINDOW = 20  # records of a path per probe_window of strain
+FOLLOW = 4.0             # a held face's speed limit over the driven strain rate times its length
 
 
 def load_case(path):
@@ -131,8 +163,10 @@ class Driver:
         self.n_bond_f, self.a_ref = 0, 0.0
         self.cemented = False
         self.kp = float(self.p["servo_kp"])  # servo_scaling 'modulus': follows E_m in dissolution
-        self.servo_on = {TOP: False, LATERAL: False}
-        self.target = {TOP: 0.0, LATERAL: 0.0}
+        self.servo_on = {face: False for face in FACES}
+        self.target = {face: 0.0 for face in FACES}
+        self.min_vmax = [0.0, 0.0, 0.0]  # a probe's least speed limit per axis [m/s]
+        self.driven_rate = {}  # a probe's driven axes under PeriTriaxController: |rate| [1/s]
         self.sigma = [0.0, 0.0, 0.0]      # the cell's stresses of the last step [Pa], compr. +
         self.vel_grad = [0.0, 0.0, 0.0]   # the cell's velocity gradient the driver set [1/s]
         self.triax = None
@@ -198,8 +232,9 @@ class Driver:
             self.triax_limits()
 
     def vmax(self, face):
-        """The face's speed limit [m/s]: factor r_mean / dt (Oedometer._set_vmax)."""
-        return self.p[FACTOR[face]] * self.p["r_mean"] / O.dt
+        """The face's speed limit [m/s]: factor r_mean / dt, at least ``min_vmax`` of its axis
+        (Oedometer._set_vmax)."""
+        return max(self.p[FACTOR[face]] * self.p["r_mean"] / O.dt, self.min_vmax[AXIS[face]])
 
     def extent(self):
         """The box [m]: between opposite walls, or the cell's lengths (hSize's diagonal)."""
@@ -211,7 +246,7 @@ class Driver:
 
     def area(self, face):
         dx, dy, dz = self.extent()
-        return dy * dz if face == LATERAL else dx * dy
+        return {LATERAL: dy * dz, SIDE: dx * dz, TOP: dx * dy}[face]
 
     def stress(self, face):
         """Compressive stress [Pa] on the face of the last step: the wall's force over its
@@ -238,7 +273,7 @@ class Driver:
         if self.periodic:
             return self.cell_servo_step()
         p = self.p
-        for wall in (TOP, LATERAL):
+        for wall in FACES:
             if not self.servo_on[wall]:
                 continue
             body = O.bodies[wall]
@@ -267,7 +302,7 @@ class Driver:
         size = self.extent()
         volume = size[0] * size[1] * size[2]
         stiffness = self.cell_stiffness(size) if self.p.get("servo_law") == "stiffness" else None
-        for face in (TOP, LATERAL):
+        for face in FACES:
             if not self.servo_on[face]:
                 continue
             a = AXIS[face]
@@ -323,9 +358,11 @@ class Driver:
         self.triax_limits()
 
     def triax_limits(self):
+        """maxStrainRate: each face's speed limit over its length, or a probe's driven rate
+        on its driven axes (``driven_rate``), as the time step changes."""
         size = self.extent()
         self.triax.maxStrainRate = Vector3(*[
-            self.vmax(TOP if a == 2 else LATERAL) / size[a] for a in range(3)])
+            self.driven_rate.get(a, self.vmax(FACE[a]) / size[a]) for a in range(3)])
 
     def balanced(self, tol):
         unb = unbalancedForce()
@@ -515,6 +552,168 @@ class Driver:
             self.snapshot(k, dict(n_broken_dissolution=dissolved, n_broken_loading=loading,
                                   dissolved_surface=surface))
 
+    # --- strength probes (demcore.protocol.probes, docs/strength.md) -------------------------
+    def remember(self):
+        """Keep the scene (``O.saveTmp``) and the driver's own state, for :meth:`recall`: each
+        probe path starts from the same state after h."""
+        O.saveTmp("probe_branch")
+        self.kept = dict(servo_on=dict(self.servo_on), target=dict(self.target), kp=self.kp,
+                         vel_grad=list(self.vel_grad), sigma=list(self.sigma),
+                         min_vmax=list(self.min_vmax), driven_rate=dict(self.driven_rate),
+                         branch=self.probe_stresses())
+
+    def recall(self):
+        """The scene and the driver's state of :meth:`remember` (the loaded scene's engines
+        are new objects: Newton and the controller found again; its forces are not saved,
+        so the branch's stresses are kept in ``branch``)."""
+        O.loadTmp("probe_branch")
+        for name, value in self.kept.items():
+            setattr(self, name, type(value)(value))
+        self.newton = [e for e in O.engines if isinstance(e, NewtonIntegrator)][0]
+        triax = [e for e in O.engines if isinstance(e, PeriTriaxController)]
+        self.triax = triax[0] if triax else None
+
+    def probe_stresses(self):
+        """(sigma_x, sigma_y, sigma_z) [Pa] of the last step, compression positive."""
+        return [self.stress(FACE[a]) for a in range(3)]
+
+    def probe(self, path, servo="debond"):
+        """One strength path from the scene as it stands (``demcore.protocol.probes.drive``):
+        the same rate, held-face servo and speed limits, records and peak rule; returns its
+        record (curves and the peak). Between walls the driven walls move at rate L0 (their
+        ``state.vel``), the held ones follow the driver's servo. In the cell the driven faces
+        take the velocity gradient +-rate and the held ones debond's law (``servo``
+        'debond'), or YADE's ``PeriTriaxController`` (``servo`` 'peritriax': a stress goal on
+        the held axes, a strain goal out of reach on the driven ones, their maxStrainRate the
+        rate, the held ones' the held faces' speed limit over their length; globUpdate 1).
+        debond's cell moves in the first step with the gradient set before it: the gradient
+        is installed as velGrad itself (not the setter, which YADE defers to Newton), so the
+        cell moves with it in the prologue of the first step here too."""
+        p = self.p
+        if path not in PROBE_PATHS:
+            raise ValueError("probe path %r: one of %s" % (path, ", ".join(PROBE_PATHS)))
+        t0, iter0 = time.perf_counter(), O.iter
+        bonds0 = self.n_bond()
+        sigma0 = list(self.branch) if hasattr(self, "branch") else self.probe_stresses()
+        pressure = max(sum(sigma0) / 3.0, p["tol_pressure"] * p["pressure"])
+        rate = p["probe_inertial"] / (2.0 * p["r_mean"] * math.sqrt(p["density"] / pressure))
+        box0 = list(self.extent())
+        lateral = path in ("active", "passive")
+        self.min_vmax = [FOLLOW * rate * box0[a] for a in range(3)]
+        driven = {}  # face: its strain rate [1/s] (extension positive)
+        if lateral:
+            self.set_servo(TOP, sigma0[2])
+            sign = 1.0 if path == "active" else -1.0
+            for face in (LATERAL, SIDE):
+                self.set_servo(face, None)
+                driven[face] = sign * rate
+        else:
+            self.set_servo(TOP, None)
+            for face in (LATERAL, SIDE):
+                self.set_servo(face, sigma0[0])
+            driven[TOP] = -rate
+        for face, r in driven.items():
+            if self.periodic:
+                self.vel_grad[AXIS[face]] = r
+            else:
+                vel = [0.0, 0.0, 0.0]
+                vel[AXIS[face]] = r * box0[AXIS[face]]
+                O.bodies[face].state.vel = Vector3(*vel)
+        if self.periodic:
+            if servo == "peritriax":
+                self.probe_triax(driven, rate, box0)
+            elif self.triax is not None:  # prepared under the controller, probed under debond's law
+                O.engines = [e for e in O.engines if not isinstance(e, PeriTriaxController)]
+                self.triax = None
+            O.cell.updateAttrs({"velGrad": diag(self.vel_grad)})  # installed, not deferred
+        per_record = max(1, int(round(p["probe_window"] / RECORDS_PER_WINDOW / (rate * O.dt))))
+        tol = p["tol_pressure"] * sigma0[2]
+        names = ("strain", "sigma_x", "sigma_y", "sigma_z", "eps_v")
+        c = {name: [] for name in names}
+        steps = []
+        best, outcome = None, None
+        while True:
+            O.run(per_record, True)
+            box = self.extent()
+            strain = [box[a] / box0[a] - 1.0 for a in range(3)]
+            sig = self.probe_stresses()
+            drive = abs(strain[0]) if lateral else -strain[2]
+            c["strain"].append(drive)
+            c["sigma_x"].append(sig[0])
+            c["sigma_y"].append(sig[1])
+            c["sigma_z"].append(sig[2])
+            c["eps_v"].append(1.0 - float(np.prod([box[a] / box0[a] for a in range(3)])))
+            steps.append(O.iter - iter0)
+            k = len(c["strain"]) - 1
+            if path == "active":
+                if best is None or sig[0] < c["sigma_x"][best] - tol:
+                    best = k
+                if not self.periodic and sig[0] <= 0.0:
+                    best, outcome = k, "unconfined"
+            elif path == "passive":
+                if best is None or sig[0] > c["sigma_x"][best] + tol:
+                    best = k
+            else:
+                if best is None or sig[2] - sig[0] > c["sigma_z"][best] - c["sigma_x"][best]:
+                    best = k
+            best_at = c["strain"][best]
+            if outcome:
+                break
+            if lateral and drive - best_at >= p["probe_window"]:
+                outcome = "peak"
+                break
+            if drive >= p["probe_strain"]:
+                outcome = ("peak" if path == "triaxial" and drive - best_at >= p["probe_window"]
+                           else "no peak by eps = %g" % p["probe_strain"])
+                break
+        sx, sz = c["sigma_x"][best], c["sigma_z"][best]
+        if outcome == "unconfined":
+            sx = 0.0
+        return dict(path=path, servo=servo if self.periodic else "walls", outcome=outcome,
+                    ratio=sx / sz if path != "triaxial" else sz / sx, best=best,
+                    q_peak=sz - c["sigma_x"][best], strain_peak=c["strain"][best],
+                    eps_v_peak=c["eps_v"][best],
+                    q_end=c["sigma_z"][-1] - c["sigma_x"][-1], steps=O.iter - iter0,
+                    rate=rate, per_record=per_record, sigma0=sigma0, box0=box0,
+                    bonds_broken=bonds0 - self.n_bond(), wall_time=time.perf_counter() - t0,
+                    records_per_window=RECORDS_PER_WINDOW, follow=FOLLOW, iter0=iter0,
+                    record_steps=steps, curves=c,
+                    triax=self.triax_attrs() if self.triax is not None else None)
+
+    def probe_triax(self, driven, rate, box0):
+        """PeriTriaxController for a probe (:meth:`probe`): put between the interaction loop
+        and the PyRunners if the scene has none; the held axes stress-controlled at -target
+        (compression negative), the driven ones strain-controlled at a goal of 1 in log strain
+        beyond where they stand (out of reach: the rate stays at its cap), maxStrainRate the
+        driven rate, and the held face's speed limit over its length; prevGrow the velocity
+        gradient now (the driven rate on the driven axes), so that the filter
+        0.75 r + 0.8 prevGrow starts at the cap."""
+        if self.triax is None:
+            self.triax = PeriTriaxController(stressMask=0, goal=(0, 0, 0),
+                                             globUpdate=GLOB_UPDATE, label="triax")
+            engines = O.engines
+            at = [k for k, e in enumerate(engines) if isinstance(e, InteractionLoop)][0] + 1
+            O.engines = engines[:at] + [self.triax] + engines[at:]
+        t = self.triax
+        mask, goal = 0, [0.0, 0.0, 0.0]
+        self.driven_rate = {AXIS[face]: abs(r) for face, r in driven.items()}
+        for a in range(3):
+            face = FACE[a]
+            if face in driven:
+                goal[a] = math.log(O.cell.trsf[a, a]) + math.copysign(1.0, driven[face])
+            else:
+                mask |= 1 << a
+                goal[a] = -self.target[face]
+            self.servo_on[face] = False  # the controller drives every face
+        t.stressMask, t.goal, t.prevGrow = mask, Vector3(*goal), Vector3(*self.vel_grad)
+        t.globUpdate = GLOB_UPDATE
+        self.triax_limits()  # and again whenever the time step changes (set_dt)
+
+    def triax_attrs(self):
+        t = self.triax
+        return dict(stressMask=t.stressMask, goal=list(t.goal), maxStrainRate=list(t.maxStrainRate),
+                    globUpdate=t.globUpdate, growDamping=t.growDamping, dynCell=t.dynCell)
+
     def snapshot(self, k, counts):
         save_state(os.path.join(self.out, "snap_%04d.npz" % k), self.meta())
         sx, sz = self.stress(LATERAL), self.stress(TOP)
@@ -552,16 +751,30 @@ def main():
     opts = {a.split("=", 1)[0]: a.split("=", 1)[1] for a in sys.argv[1:]
             if a.startswith("--") and "=" in a}
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    unknown = set(opts) - {"--trace", "--cell-servo"}
+    unknown = set(opts) - {"--trace", "--cell-servo", "--probe", "--probe-servo"}
     if unknown or len(args) != 2:
         raise SystemExit("usage: yade -n -x -j1 benchmarks/yade_driver.py CASE.json OUTDIR "
-                         "[--trace=1,10,100] [--cell-servo=debond|peritriax]")
+                         "[--trace=1,10,100] [--cell-servo=debond|peritriax] "
+                         "[--probe=active,triaxial [--probe-servo=debond|peritriax]]")
     trace = [int(n) for n in opts["--trace"].split(",")] if "--trace" in opts else []
     case_file, out_dir = args
     os.makedirs(out_dir, exist_ok=True)
     driver = Driver(load_case(case_file), out_dir, opts.get("--cell-servo", "debond"))
     driver.prepare()
     save_state(os.path.join(out_dir, "after_h.npz"), driver.meta())
+    if "--probe" in opts:
+        servos = opts.get("--probe-servo", driver.cell_servo).split(",")
+        driver.remember()
+        for servo in servos:
+            for path in opts["--probe"].split(","):
+                driver.recall()
+                rec = driver.probe(path, servo)
+                name = "probe_%s%s.json" % (path, "_" + servo if driver.periodic else "")
+                with open(os.path.join(out_dir, name), "w") as fh:
+                    json.dump(rec, fh)
+                print("yade_driver: probe %s (%s) %s, ratio %.6g, q_peak %.6g Pa, %d steps"
+                      % (path, servo, rec["outcome"], rec["ratio"], rec["q_peak"], rec["steps"]))
+        return
     driver.dissolve(trace)
     if trace:
         return
