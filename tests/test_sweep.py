@@ -110,7 +110,7 @@ def test_a_list_valued_parameter_is_one_value_not_a_sweep():
         study_from_dict({"grid": GRID, "common": {"grains": 150,
                                                   "probe_xi": [[0.0], [0.0, 1.0]]}})
     strength = load_study(STUDIES / "strength.toml")
-    assert len(strength.cases) == 20
+    assert len(strength.cases) == 80  # 20 a seed in the cell (3 seeds), 20 between walls
     assert {c.params.probe_xi for c in strength.cases} == {(0.0, 0.5, 1.0)}
 
 
@@ -309,3 +309,28 @@ def test_every_study_file_loads(path):
     (studies/check_interval.toml once `fast` checked every 100 steps itself)."""
     study = load_study(path)
     assert study.cases
+
+
+def test_a_cases_added_stages_are_tasks_of_their_own(tmp_path):
+    """A case with theory and probes: its dissolution, its theory and its probes are three
+    tasks, one after the other (the real engine, 60 grains); the case is complete when the
+    last is, and the status gives each stage's wall time."""
+    study = study_from_dict({"study": {"preset": "fast"},
+                             "grid": {"cementation": ["13MB"], "pressure": [1e6],
+                                      "k0_init": [0.7]},
+                             "common": {"grains": 60, "theory": "on",
+                                        "probe_xi": [1.0], "probe_paths": ["triaxial"],
+                                        "probe_strain": 0.02}})
+    (case,) = study.cases
+    tasks = sweep_module.plan(study.cases, tmp_path)
+    own = [t for t in tasks.roots + [c for cs in tasks.children.values() for c in cs]
+           if t.is_case]
+    assert [t.stage for t in own] == ["dissolution", "theory", "probes"]
+    assert len({t.file for t in own}) == 1  # they all write the case's results file
+    result = run_sweep(study, tmp_path, workers=0, progress=False)
+    assert result.complete == (case.name,) and not result.failed
+    entry = json.loads((tmp_path / STATUS_FILE).read_text())["cases"][case.name]
+    assert entry["state"] == "complete"
+    assert set(entry["stage_wall_time_s"]) == {"dissolution", "theory", "probes"}
+    assert entry["wall_time_s"] == pytest.approx(sum(entry["stage_wall_time_s"].values()),
+                                                 abs=0.01)

@@ -3,7 +3,8 @@
 :func:`run_sweep` runs the cases as a tree of tasks, one task per stage of the pipeline
 (:data:`demcore.protocol.stages.STAGES`): each distinct skeleton (e), each distinct confined
 sample (g) on it, each prepared sample (h) on that, then the dissolution of each case as
-soon as its sample exists (:func:`plan`). Cases that share a stage's key share its task, so
+soon as its sample exists, and after it the stages the case adds to its results (the theory,
+the probes), each a task of its own (:func:`plan`). Cases that share a stage's key share its task, so
 the three k0_init of a cementation and pressure share a-g, and every cementation with the
 same E_cem and pressure shares a-e. A case whose results
 file says ``status = complete`` is skipped; a failed task is retried once, then recorded with
@@ -32,9 +33,9 @@ from tqdm import tqdm
 from demcore.results.files import NETCDF_LOCK, Lock, atomic_write, check_writable
 from demcore.results.provenance import code_identity
 from demcore.errors import ParameterError, PhysicalStop, StateError
-from demcore.experiment import added_done, finished, run_case
+from demcore.experiment import finished, run_case
 from demcore.protocol.params import AXES, CaseParams
-from demcore.protocol.stages import PREPARATION, asked
+from demcore.protocol.stages import ADDED, PREPARATION, STAGE, asked
 from demcore.study.grid import JOBQUEUE, Case, count
 
 STATUS_FILE = "sweep_status.json"
@@ -102,10 +103,10 @@ class Task:
 
     ``stage``: the stage's name (:data:`~demcore.protocol.stages.STAGES`); ``file``: what it
     leaves in the output folder (:meth:`~demcore.protocol.stages.Stage.file`: a stored
-    stage, or the case's results ``NAME.nc``); ``params``: what it runs (for a shared
-    stage, the first case that needs it: every case sharing a stage has the same key);
-    ``case``: the :class:`Case` of a dissolution. Two tasks that leave the same file are
-    one."""
+    stage, or the case's results ``NAME.nc``, which its dissolution writes and its theory and
+    probes add to); ``params``: what it runs (for a shared stage, the first case that needs
+    it: every case sharing a stage has the same key); ``case``: the :class:`Case` of a
+    case's own stage. Two tasks of one stage that leave the same file are one."""
 
     stage: str
     file: str
@@ -114,8 +115,8 @@ class Task:
 
     @property
     def is_case(self) -> bool:
-        """Whether the task is a case's own (its dissolution, and its probes where it asks
-        for them), else a stored preparation stage."""
+        """Whether the task is a case's own (its dissolution, or a stage added to its
+        results), else a stored preparation stage."""
         return self.case is not None
 
 
@@ -132,18 +133,18 @@ class Plan(NamedTuple):
 def plan(cases, out) -> Plan:
     """The tasks of a sweep, one per stage of :data:`~demcore.protocol.stages.STAGES` that a
     case asks for: each case needs the preparation stages after the deepest one stored in
-    ``out``, then its own task, which runs the case to its last stage (the dissolution,
-    or the probes with ``probe_xi``); a preparation stage that several cases share is one
-    task, run with the first case's parameters."""
+    ``out``, then its own, one after the other: the dissolution, then the theory (with
+    ``theory = 'on'``) and the probes (with ``probe_xi``); a preparation stage that several
+    cases share is one task, run with the first case's parameters."""
     roots, children, stages = {}, {}, {}
     for case in cases:
-        last = asked(case.params)[-1]
         chain = [Task(stage.name, stage.file(case.params), case.params)
                  for stage in PREPARATION]
         stored = [i for i, task in enumerate(chain) if (out / task.file).exists()]
         chain = chain[stored[-1] + 1:] if stored else chain
         tasks = [stages.setdefault(task, task) for task in chain]
-        tasks.append(Task(last.name, last.file(case.params), case.params, case))
+        tasks += [Task(stage.name, stage.file(case.params), case.params, case)
+                  for stage in asked(case.params) if not stage.stored]
         for parent, child in zip(tasks, tasks[1:]):
             children.setdefault(parent, {})[child] = None
         roots[tasks[0]] = None
@@ -218,9 +219,10 @@ class _Scheduler:
         self.queue = [(task, 1) for task in tasks.roots]
         self.pending = {}  # future -> (task, attempt)
         self.failed, self.stopped = {}, stopped
+        self.spent = {}  # case name -> {stage: wall time [s]} of its own tasks done
 
     def all(self, n_cases):
-        """Run every task of the plan (``n_cases`` dissolutions among them)."""
+        """Run every task of the plan (``n_cases`` cases among them)."""
         in_flight = self.pool.in_flight or len(self.plan.stages) + n_cases
         while True:
             while self.queue and len(self.pending) < in_flight:
@@ -236,16 +238,23 @@ class _Scheduler:
 
     def record(self, task, attempt, future):
         """One finished task into the status, and what follows it: its children queued (a
-        stage), a second attempt (a failure), or its outcome given to the cases below it."""
+        stage, or a case's stage before its last), a second attempt (a failure), or its
+        outcome given to the cases below it. A case is complete when its last stage is; the
+        status gives its wall time, and each of its stages' (``stage_wall_time_s``)."""
         error = _failure(future, task, self.out)
+        last = not self.plan.children.get(task)
         if task.is_case:
+            spent = self.spent.setdefault(task.case.name, {})
+            if error is None:
+                spent[task.stage] = round(future.result(), 3)
             self.status.case(task.case, attempts=attempt, **(error or {
-                "state": "complete", "wall_time_s": round(future.result(), 3),
+                "state": "complete" if last else "pending",
+                "wall_time_s": round(sum(spent.values()), 3), "stage_wall_time_s": spent,
                 "error": None, "traceback": None}))
         else:
             self.status.sample(task.file, attempts=attempt, **(error or {
                 "state": "complete", "wall_time_s": round(future.result(), 3)}))
-        if error is None and task.is_case:
+        if error is None and task.is_case and last:
             self.bar.update(1)
         elif error is None:
             self.queue[:0] = [(child, 1) for child in self.plan.children.get(task, [])]
@@ -295,8 +304,8 @@ def _task(runner, params, out_dir, until, threads):
 
 
 def _failure(future, task, out):
-    """None if the task succeeded and left its file (a complete results file, a stored
-    stage); for a physical stop {'state': 'stopped', 'stopped': reason, 'fields': numbers,
+    """None if the task succeeded and left its file (a stored stage; a complete results file
+    holding the case's stages up to the task's); for a physical stop {'state': 'stopped', 'stopped': reason, 'fields': numbers,
     'message': ...}; else {'state': 'failed', 'error': ..., 'traceback': ...}."""
     try:
         exc = future.exception()
@@ -311,9 +320,9 @@ def _failure(future, task, out):
         if status != "complete":
             exc = StateError(f"the runner returned but '{task.file}' does not say "
                              "status = complete")
-        elif not _complete(out, task.case):
+        elif not _complete(out, task.case, task.stage):
             exc = StateError(f"the runner returned but '{task.file}' does not hold the "
-                             "probes the case asks for")
+                             f"{task.stage} the case asks for")
     if exc is None:
         return None
     if isinstance(exc, PhysicalStop):
@@ -336,11 +345,17 @@ def _status_of(path):
     return _attrs_of(path).get("status")
 
 
-def _complete(out, case):
-    """Whether a case's results file says ``status = complete`` and holds the probes it
-    asks for (:func:`demcore.experiment.added_done`)."""
+def _complete(out, case, until=None):
+    """Whether a case's results file says ``status = complete`` and holds the stages added
+    to it that the case asks for (:meth:`demcore.protocol.stages.Stage.done`), all of them
+    or those up to the stage ``until``."""
     attrs = _attrs_of(out / f"{case.name}.nc")
-    return attrs.get("status") == "complete" and added_done(case.params, attrs)
+    if until is None:
+        added = ADDED
+    else:  # the dissolution: none of them; an added stage: those up to it
+        added = ADDED[:ADDED.index(STAGE[until]) + 1] if STAGE[until] in ADDED else ()
+    return attrs.get("status") == "complete" and all(s.done(case.params, attrs)
+                                                     for s in added)
 
 
 def _stopped_file(status):
