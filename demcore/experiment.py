@@ -51,8 +51,8 @@ from demcore.protocol.params import CaseParams
 from demcore.protocol.phases import first_dissolution
 from demcore.protocol.prepare import Sample, flat_record
 from demcore.protocol.prediction import split_at_h, stiffness_lost, twin_params
-from demcore.protocol.stages import (ADDED, DISSOLUTION, PROBES, SAMPLE, STAGE, THEORY, TWIN,
-                                     Stage, asked, case_name, digest, upto)
+from demcore.protocol.stages import (DISSOLUTION, PROBES, SAMPLE, STAGE, THEORY, TWIN, Stage,
+                                     added_upto, asked, case_name, digest, upto)
 from demcore.protocol.trackers import contact_young
 from demcore.results.checkpoint import load_checkpoint, save_checkpoint
 from demcore.results.files import NETCDF_LOCK, Lock, check_writable
@@ -333,7 +333,7 @@ def run_case(params: CaseParams, out_dir, *, until: str | None = None, from_samp
             return None
         with Lock(out / f"{name}.lock", f"case '{name}'"):
             ds, before = _dissolve(params, out, name, given, vtk_every, save_every)
-            for stage in ADDED[:ADDED.index(STAGE[until]) + 1] if STAGE[until] in ADDED else ():
+            for stage in added_upto(until):
                 if stage.asked(params):
                     ds, ran = _ADD[stage.name](params, out, name, ds)
                     before = before and not ran
@@ -416,10 +416,11 @@ def branch_file(name: str, xi: float) -> str:
     return f"{name}.branch_xi{xi:g}.npz"
 
 
-def added_done(params: CaseParams, attrs: dict) -> bool:
-    """Whether a results file's attributes hold every stage added to the dissolution that
-    the case asks for (the theory, the probes; :meth:`Stage.done`)."""
-    return all(stage.done(params, attrs) for stage in ADDED)
+def added_done(params: CaseParams, attrs: dict, until: str | None = None) -> bool:
+    """Whether a results file's attributes hold the stages added to the dissolution that
+    the case asks for (the theory, the probes; :meth:`Stage.done`): every one, or those up
+    to the stage ``until`` (:func:`~demcore.protocol.stages.added_upto`)."""
+    return all(stage.done(params, attrs) for stage in added_upto(until))
 
 
 def twin_record(params: CaseParams, out: Path) -> dict:
@@ -447,8 +448,8 @@ def theory_case(params: CaseParams, out: Path, name: str, ds: xr.Dataset):
     if not sample.exists():
         raise StateError(f"case '{name}' started from '{sample.name}', which is not in "
                          f"'{out}': its theory splits the stresses of that state at h")
-    oedo, meta = load_state(sample, params)
     t0 = time.perf_counter()
+    oedo, _ = load_state(sample, params)
     twin = twin_record(params, out)
     k_c = ds.attrs["prep_after_e_sigma_x"] / ds.attrs["prep_after_e_sigma_z"]
     lost = stiffness_lost(ds.young_mean.values, ds.xi.values, params)

@@ -63,6 +63,7 @@ from demcore.results.store import BASE
 from reports.bonds import Table
 from reports.cases import (COLOURS, Plot, cementation_keys, colour, curve, describe, empty,
                            grid_axes, hidden, keys, label, mpa, outer_labels, select, values)
+from reports.findings import final, first
 from reports.style import K0_INIT, XI
 
 MISS = 0.02
@@ -121,16 +122,9 @@ def _series(run, name):
     return np.asarray(run.data[name].values, float)
 
 
-def _last(values):
-    values = values[np.isfinite(values)]
-    return float(values[-1]) if values.size else math.nan
-
-
 def _gain(run, name):
     """Last minus first finite value of a per-snapshot tracker over the dissolution."""
-    values = _series(run, name)
-    values = values[np.isfinite(values)]
-    return float(values[-1] - values[0]) if values.size else math.nan
+    return final(run, name) - first(run, name)
 
 
 class Comparison(NamedTuple):
@@ -173,15 +167,15 @@ class Comparison(NamedTuple):
 def compare(run) -> Comparison:
     """The :class:`Comparison` of a run with theory (:func:`has_theory`)."""
     k0 = _series(run, "k0")
-    final = _last(k0)
+    last = final(run)
     ends = {tag: _scalar(run, f"k0_theory_final_{tag}") for tag in ("el", "nc")}
     distance = {}
     for tag in ("el", "nc"):
         gap = np.abs(k0 - _series(run, f"k0_theory_{tag}"))
         distance[tag] = float(np.nanmax(gap)) if np.isfinite(gap).any() else math.nan
     attractors = sorted(_scalar(run, f"k0_attractor_{tag}") for tag in ("el", "nc"))
-    return Comparison(final, tuple(attractors), ends["el"], ends["nc"], final - ends["el"],
-                      final - ends["nc"], distance["el"], distance["nc"])
+    return Comparison(last, tuple(attractors), ends["el"], ends["nc"], last - ends["el"],
+                      last - ends["nc"], distance["el"], distance["nc"])
 
 
 class Evidence(NamedTuple):
@@ -229,16 +223,15 @@ class Evidence(NamedTuple):
                 f"(K_el {self.k_el:.3f}, K0,NC {self.k0_nc:.3f})")
 
 
-def implied_k_t(run, final=None) -> float:
+def implied_k_t(run) -> float:
     r"""K_t^DEM = (k0_DEM P - \sigma^u_{x,h}) / \sigma^b_{z,h} [-]: the ratio with which the
     end formula gives the DEM's final k0; nan where the cement held less than
     :data:`CEMENT_HELD` of sigma_z at h."""
-    final = _last(_series(run, "k0")) if final is None else final
     kept_x = _scalar(run, "theory_sigma_x_h") - _scalar(run, "theory_sigma_x_cement")
     cement_z = _scalar(run, "theory_sigma_z_cement")
     if not cement_z >= CEMENT_HELD * abs(_scalar(run, "theory_sigma_z_h")):
         return math.nan
-    return (final * run.pressure - kept_x) / cement_z
+    return (final(run) * run.pressure - kept_x) / cement_z
 
 
 def evidence(run) -> Evidence:

@@ -41,8 +41,8 @@ from demcore.protocol.params import CaseParams
 from demcore.protocol.stages import SAMPLE
 from demcore.yade.cases import check_yade_state, oedometer_from_yade
 from demcore.yade.states import load_fixture
-from test_yade_export import (NewtonIntegrator, Sphere, _quat, case_text, grain_material,
-                              real_contacts, yade_export)
+from test_yade_export import (NewtonIntegrator, Sphere, _quat, case_text, exported,
+                              grain_material, real_contacts, yade_export)
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "validation" / "data"
@@ -167,14 +167,7 @@ def test_the_export_of_a_cell_is_the_drivers_state(tmp_path):
     omega, meta = fake_cell_omega()
     p = params()
     out = tmp_path / "cell.npz"
-    command = yade_export.export(omega, out, case_text(p), n_bond_f=meta["n_bond_f"],
-                                 a_ref=meta["a_ref"])
-    with np.load(out) as got, np.load(STATE) as want:
-        assert set(got.files) == set(want.files)
-        for name in want.files:
-            if name != "meta":
-                np.testing.assert_array_equal(got[name], want[name], err_msg=name)
-        mine = json.loads(str(got["meta"]))
+    command, mine = exported(omega, out, p, meta, STATE)
     assert mine["periodic"] is True and mine["homoDeform"] == 2
     assert mine["box"] == pytest.approx(meta["box"], rel=1e-15)
     assert CaseParams.from_attrs(mine["params"]) == p

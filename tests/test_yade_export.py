@@ -123,17 +123,24 @@ def recorded():
     return omega, meta, CaseParams.from_attrs(meta["params"])
 
 
+def exported(omega, out, params, meta, want):
+    """Export ``omega`` (a fake YADE scene of the case ``params``, its recorded ``meta``) to
+    ``out`` and check every array against the recorded state file ``want``, bit for bit.
+    Returns (the command the exporter printed, the exported file's meta)."""
+    command = yade_export.export(omega, out, case_text(params), n_bond_f=meta["n_bond_f"],
+                                 a_ref=meta["a_ref"])
+    with np.load(out) as got, np.load(want) as recorded:
+        assert set(got.files) == set(recorded.files)
+        for name in recorded.files:
+            if name != "meta":
+                np.testing.assert_array_equal(got[name], recorded[name], err_msg=name)
+        return command, json.loads(str(got["meta"]))
+
+
 def test_the_export_is_the_recorded_scene_and_names_its_case(tmp_path, recorded):
     omega, meta, params = recorded
     out = tmp_path / "scene.npz"
-    command = yade_export.export(omega, out, case_text(params), n_bond_f=meta["n_bond_f"],
-                                 a_ref=meta["a_ref"])
-    with np.load(out) as got, np.load(SCENE) as want:
-        assert set(got.files) == set(want.files)
-        for name in want.files:
-            if name != "meta":
-                np.testing.assert_array_equal(got[name], want[name], err_msg=name)
-        mine = json.loads(str(got["meta"]))
+    command, mine = exported(omega, out, params, meta, SCENE)
     for key in ("N", "seed", "young", "wall_young", "poisson", "density", "alpha_kr",
                 "alpha_ktw", "sigma_n", "sigma_s", "gravity", "damping", "dt", "step",
                 "wall_vel", "n_bond_f", "a_ref"):

@@ -175,6 +175,14 @@ def stage(name: str) -> Stage:
     return STAGE[name]
 
 
+def added_upto(name: str | None = None) -> tuple:
+    """The stages of :data:`ADDED` up to ``name``, included: all of them for None, none for
+    a preparation stage or the dissolution."""
+    if name is None:
+        return ADDED
+    return ADDED[:ADDED.index(stage(name)) + 1] if stage(name) in ADDED else ()
+
+
 def upto(name: str) -> tuple:
     """The stages of the pipeline from the first to ``name``, included."""
     return STAGES[:STAGES.index(stage(name)) + 1]

@@ -33,9 +33,9 @@ from tqdm import tqdm
 from demcore.results.files import NETCDF_LOCK, Lock, atomic_write, check_writable
 from demcore.results.provenance import code_identity
 from demcore.errors import ParameterError, PhysicalStop, StateError
-from demcore.experiment import finished, run_case
+from demcore.experiment import added_done, finished, run_case
 from demcore.protocol.params import AXES, CaseParams
-from demcore.protocol.stages import ADDED, PREPARATION, STAGE, asked
+from demcore.protocol.stages import PREPARATION, asked
 from demcore.study.grid import JOBQUEUE, Case, count
 
 STATUS_FILE = "sweep_status.json"
@@ -347,15 +347,10 @@ def _status_of(path):
 
 def _complete(out, case, until=None):
     """Whether a case's results file says ``status = complete`` and holds the stages added
-    to it that the case asks for (:meth:`demcore.protocol.stages.Stage.done`), all of them
-    or those up to the stage ``until``."""
+    to it that the case asks for, all of them or those up to the stage ``until``
+    (:func:`demcore.experiment.added_done`)."""
     attrs = _attrs_of(out / f"{case.name}.nc")
-    if until is None:
-        added = ADDED
-    else:  # the dissolution: none of them; an added stage: those up to it
-        added = ADDED[:ADDED.index(STAGE[until]) + 1] if STAGE[until] in ADDED else ()
-    return attrs.get("status") == "complete" and all(s.done(case.params, attrs)
-                                                     for s in added)
+    return attrs.get("status") == "complete" and added_done(case.params, attrs, until)
 
 
 def _stopped_file(status):
